@@ -161,6 +161,7 @@ class Stepper:
         self.steps_done = 0
         self.wall_s = 0.0
         self._aa_entry = None  # compiled entry point of advance_actuated, once its types are known
+        self._h_args = None  # the history arrays in kernel argument order
         self.advance(0)  # loads / compiles the kernel outside the timed integration
 
     @property
@@ -206,6 +207,10 @@ class Stepper:
         finally:
             if bar is not None:
                 bar.close()
+
+    def contact_force_history(self, start: int) -> np.ndarray:
+        """Force (N) at the first contact for steps ``start .. steps_done - 1`` (a view)."""
+        return self._h["contact_forces_N"][max(start, 0): self.steps_done, 0]
 
     def raw_histories(self) -> dict:
         return {k: v[: self.steps_done] for k, v in self._h.items()}
@@ -259,9 +264,11 @@ class Simulation(Stepper):
         f_hist = np.zeros(n_steps)
         t0 = time.perf_counter()
         fn = advance_actuated if self._aa_entry is None else self._aa_entry
+        if self._h_args is None:  # the history arrays are filled in place, never replaced
+            self._h_args = tuple(h[k] for k in HISTORY_KEYS)
         done, lost = fn(
             self.system.data, self.state, n_steps, float(cmd_N), actuator["delay_buf"], actuator["delay_pos"],
-            float(actuator["lag_a"]), int(actuator["stage"]), actuator["f_act"], *(h[k] for k in HISTORY_KEYS),
+            float(actuator["lag_a"]), int(actuator["stage"]), actuator["f_act"], *self._h_args,
             self.steps_done, f_hist)
         self.wall_s += time.perf_counter() - t0
         if self._aa_entry is None and len(advance_actuated.signatures) == 1:

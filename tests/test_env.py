@@ -17,6 +17,7 @@ def make(env_id="cpvt_env/ActivePantograph-v0", **kw):
 @pytest.mark.parametrize("kw", [
     dict(speed_kmh=300.0),
     dict(speed_kmh=(250.0, 320.0), actuator="harsh", preview_m=(5.0, 10.0)),
+    dict(speed_kmh=280.0, preview_m=(2.0,), section_progress=True, position_error_m=0.2),
     dict(speed_kmh=250.0, actuator="ideal", actuator_stage=1, target_force_N="static_uplift"),
 ])
 def test_gymnasium_and_sb3_check_env(kw):
@@ -69,6 +70,33 @@ def test_observation_inside_bounds_and_actions_checked():
     _, _, _, _, info = env.step(np.array([3.0], np.float32))
     assert info["action_clipped"] == 1
     assert set(info["reward_terms"]) == {"force", "loss", "effort"}
+
+
+def test_section_progress_runs_from_zero_to_one():
+    env = make(speed_kmh=300.0, preview_m=(3.0,), section_progress=True, **FAST)
+    obs0, _ = env.reset(seed=0)
+    assert obs0.shape == (11,) and obs0[-1] == 0.0
+    obs_all, _ = rollout(env, 0)
+    p = obs_all[:, -2]  # the last column of rollout() is the reward
+    assert np.all(np.diff(p) > 0) and p[-1] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_reward_filter_is_a_causal_lowpass_of_every_physics_step():
+    from scipy.signal import butter, sosfilt, sosfilt_zi
+
+    env = make(speed_kmh=300.0, reward_filter_hz=20.0, **FAST)
+    env.reset(seed=0)
+    k0 = env.unwrapped.sim.steps_done
+    used = [env.step(np.array([0.2 * np.sin(0.3 * k)], np.float32))[4]["reward_force_N"] for k in range(40)]
+    f = env.unwrapped.sim.contact_force_history(k0 - 1)  # the force at reset, then every physics step
+    sos = butter(2, 20.0, fs=1000.0, output="sos")
+    y, _ = sosfilt(sos, f[1:], zi=sosfilt_zi(sos) * f[0])
+    assert np.allclose(used, y[env.unwrapped.n_sub - 1::env.unwrapped.n_sub], rtol=1e-12, atol=1e-9)
+    raw = make(speed_kmh=300.0, **FAST)
+    raw.reset(seed=0)
+    assert raw.step(np.zeros(1, np.float32))[4]["reward_force_N"] == raw.unwrapped.sim.state.c_lam[0]
+    with pytest.raises(ValueError, match="reward_filter_hz"):
+        make(speed_kmh=300.0, reward_filter_hz=900.0)
 
 
 def test_control_dt_and_render_fps():

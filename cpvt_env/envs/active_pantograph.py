@@ -38,6 +38,7 @@ and saturation; all are assumptions):
 | 6 | train speed | / 400 km/h |
 | 7, 8 | sin, cos of 2π (position in the span) / span length | - |
 | 9.. | optional (``preview_m``): static elasticity of the catenary at each preview distance ahead, minus its mean along the span | / mean |
+| last | optional (``section_progress=True``): share of the controlled section's physics steps done, 0 at ``reset`` and 1 at its end (the position along the line is known; time-aware policies need it for the truncated horizon) | - |
 
 Bounds are ±``OBS_BOUND`` (100), far outside anything the simulator produces
 (tests check it).
@@ -46,12 +47,17 @@ Bounds are ±``OBS_BOUND`` (100), far outside anything the simulator produces
 
 ``r = - w_force ((F - F_target) / F_scale)² - w_loss [F = 0] - w_effort (f_act / max_force_N)²``
 
-with the raw contact force ``F`` at the end of the control step, ``F_scale``
+with the raw contact force ``F`` at the end of the control step (``info["reward_force_N"]``), ``F_scale``
 = 100 N, ``F_target`` = ``target_force_N``: a number, ``"passive_mean"``
 (default: the mean contact force of a passive run of the same configuration
 over the controlled section, so the controller is not rewarded for shifting the
 mean), ``"static_uplift"`` or ``"en50367"`` (0.00047 v² + 90 N, v in km/h).
 Weights ``reward_weights={"force": 1, "loss": 1, "effort": 0.01}`` by default.
+With ``reward_filter_hz`` (default ``None``) ``F`` is instead the contact force
+through a causal second-order Butterworth low-pass at that cutoff, run on every
+physics step (e.g. 20 Hz, the band EN 50317 assesses): the force content above
+it, which an actuator behind a 10 ms lag cannot shape, then no longer adds noise
+to the reward. The observation keeps the raw measured force.
 
 ## Episodes
 
@@ -84,7 +90,8 @@ controller is not told. Such episodes build their catenary (about 1 s).)
 
 ## Version history
 
-* v0: first release.
+* v0: first release (``section_progress`` added as an option, off by default: the
+  default observation layout is unchanged).
 """
 
 from __future__ import annotations
@@ -119,8 +126,9 @@ class ActivePantographEnv(gym.Env):
     def __init__(self, speed_kmh=300.0, catenary="en50318", pantograph="en50318", simulation="default",
                  actuator="default", max_force_N=None, lag_s=None, delay_s=None, sensor_noise_N=None,
                  actuator_stage=0, control_hz=200.0, target_force_N="passive_mean", reward_weights=None,
-                 first_span=None, last_span=None, preview_m=(), position_error_m=0.0, catenary_perturbation=None,
-                 final_metrics=True, vehicle=None,
+                 reward_filter_hz=None,
+                 first_span=None, last_span=None, preview_m=(), section_progress=False, position_error_m=0.0,
+                 catenary_perturbation=None, final_metrics=True, vehicle=None,
                  track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), render_mode=None):
         super().__init__()
         if actuator not in ACTUATOR_PRESETS:
@@ -151,6 +159,15 @@ class ActivePantographEnv(gym.Env):
         self.target_spec = target_force_N
         w = {"force": 1.0, "loss": 1.0, "effort": 0.01}
         w.update(reward_weights or {})
+        self._reward_sos = None
+        if reward_filter_hz is not None:
+            nyq = 0.5 / self.system.dt
+            if not (isinstance(reward_filter_hz, (int, float)) and 0 < reward_filter_hz < nyq):
+                raise ValueError(f"reward_filter_hz must be a number in (0, {nyq:g}) Hz, got {reward_filter_hz!r}")
+            from scipy.signal import butter
+
+            self._reward_sos = butter(2, float(reward_filter_hz), fs=1.0 / self.system.dt, output="sos")[0]
+        self.reward_filter_hz = reward_filter_hz
         self.weights = w
         self.preview_m = tuple(float(d) for d in preview_m)
         if not (math.isfinite(position_error_m) and position_error_m >= 0):
@@ -165,7 +182,8 @@ class ActivePantographEnv(gym.Env):
         self.track_classes = (track_class,) if isinstance(track_class, int) else tuple(track_class)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        n_obs = 9 + len(self.preview_m)
+        self.section_progress = bool(section_progress)
+        n_obs = 9 + len(self.preview_m) + self.section_progress
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float32)
         self._span = self.cat_cfg["spans"]["length_m"]
         self._runin_cache: dict = {}
@@ -282,8 +300,14 @@ class ActivePantographEnv(gym.Env):
         self._act_state = {"delay_buf": self._delay, "delay_pos": np.zeros(1, np.int64), "lag_a": self._lag_a,
                            "stage": self.actuator_stage, "f_act": np.zeros(1)}
         self._end_step = int(math.floor((self.section[1] - self.sim.x0) / (self.sim.speed_ms * self.system.dt)))
+        self._start_step = self.sim.steps_done
         self._act_hist = []
         self._forces = []
+        if self._reward_sos is not None:  # filter state at rest on the current force (no start transient)
+            from scipy.signal import sosfilt_zi
+
+            self._rf_z = sosfilt_zi(self._reward_sos[None, :])[0] * float(self.sim.state.c_lam[0])
+            self._rf_y = float(self.sim.state.c_lam[0])
         return self._obs(), self._info(0.0, {})
 
     def _measured_force(self) -> float:
@@ -317,6 +341,8 @@ class ActivePantographEnv(gym.Env):
             xs, e, em = self._elasticity
             for i, d in enumerate(self.preview_m):
                 o[9 + i] = (np.interp((x + d) % self._span, xs, e) - em) / em
+        if self.section_progress:
+            o[-1] = (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)
         return o
 
     def _info(self, reward: float, terms: dict) -> dict:
@@ -334,6 +360,7 @@ class ActivePantographEnv(gym.Env):
         if abs(a0) > 1.0:
             self._clipped += 1
         cmd = max(-1.0, min(1.0, a0)) * self.actuator["max_force_N"]
+        k0 = self.sim.steps_done
         try:
             if self._fast:
                 _, lost, fh = self.sim.advance_actuated(self.n_sub, cmd, self._act_state)
@@ -358,6 +385,8 @@ class ActivePantographEnv(gym.Env):
             info["failure"] = str(exc)
             return self._obs_safe(), -10.0, True, False, info
         F = float(self.sim.state.c_lam[0])
+        if self._reward_sos is not None:
+            F = self._filtered_force(self.sim.contact_force_history(k0))
         self._forces.append(F)
         terms = {"force": -self.weights["force"] * ((F - self.target) / F_SCALE) ** 2,
                  "loss": -self.weights["loss"] * float(lost > 0),
@@ -365,6 +394,7 @@ class ActivePantographEnv(gym.Env):
         reward = float(sum(terms.values()))
         truncated = self.sim.steps_done >= self._end_step
         info = self._info(reward, terms)
+        info["reward_force_N"] = F
         obs = self._obs()
         if truncated:  # a scalar for Monitor(info_keywords=...): raw force sigma at the control steps
             info["episode_force_std_N"] = float(np.std(self._forces))
@@ -375,6 +405,18 @@ class ActivePantographEnv(gym.Env):
             info["metrics"] = res.metrics
             info["actuator_force_N_history"] = np.asarray(self._act_hist)
         return obs, reward, False, truncated, info
+
+    def _filtered_force(self, samples: np.ndarray) -> float:
+        """Run the reward's low-pass (one biquad, transposed direct form II) over ``samples`` (N)."""
+        b0, b1, b2, _, a1, a2 = self._reward_sos
+        z0, z1 = self._rf_z
+        y = self._rf_y
+        for x in samples:
+            y = b0 * x + z0
+            z0 = b1 * x - a1 * y + z1
+            z1 = b2 * x - a2 * y
+        self._rf_z[0], self._rf_z[1], self._rf_y = z0, z1, y
+        return float(y)
 
     def _obs_safe(self) -> np.ndarray:
         o = np.nan_to_num(self._obs(), nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
