@@ -7,7 +7,8 @@ import numpy as np
 
 class Controller:
     """``predict(obs)`` returns an action in [-1, 1] (shape (1,), float32); ``reset()``
-    starts a new episode. ``fit(env)`` (optional) prepares the controller on an env."""
+    starts a new episode. ``fit(env)`` (optional) prepares the controller on an env;
+    ``env_options()`` gives the env options its observation layout needs."""
 
     name = "controller"
 
@@ -19,6 +20,10 @@ class Controller:
 
     def fit(self, env, seed: int = 0) -> "Controller":
         return self
+
+    def env_options(self) -> dict:
+        """Env keyword arguments this controller needs (its observation layout); none by default."""
+        return {}
 
 
 class PassiveController(Controller):

@@ -74,3 +74,67 @@ class FeedforwardController(Controller):
                 self.table = np.convolve(ext, kern, mode="same")[self.smooth:-self.smooth]
             np.clip(self.table, -self.max_force, self.max_force, out=self.table)
         return self
+
+
+class FeedforwardSchedule(Controller):
+    """ILC feedforward tables fitted at a grid of speeds, linearly interpolated in
+    speed, so one controller serves any speed inside the grid.
+
+    ``tables``: shape (n_speeds, bins), N; ``speeds_kmh``: shape (n_speeds,), increasing.
+    Outside the grid the nearest table is used. ``save``/``load`` use a ``.npz``.
+    """
+
+    name = "feedforward_schedule"
+
+    def __init__(self, speeds_kmh, tables, span_m: float, lead_s: float, max_force_N: float):
+        self.speeds = np.asarray(speeds_kmh, float)
+        self.tables = np.asarray(tables, float)
+        if self.speeds.ndim != 1 or self.tables.shape[0] != self.speeds.size or np.any(np.diff(self.speeds) <= 0):
+            raise ValueError("feedforward schedule: speeds must increase and match the tables' first axis")
+        self.span_m, self.lead_s, self.max_force = float(span_m), float(lead_s), float(max_force_N)
+        self.bins = self.tables.shape[1]
+
+    @classmethod
+    def fit_grid(cls, make_env, speeds_kmh, seed: int = 0, progress=None, **ff_kwargs):
+        """Fit one :class:`FeedforwardController` per speed on ``make_env(speed)``."""
+        tables, ff = [], None
+        for i, s in enumerate(speeds_kmh):
+            env = make_env(float(s))
+            ff = FeedforwardController(**ff_kwargs).fit(env, seed=seed)
+            env.close()
+            tables.append(ff.table.copy())
+            if progress:
+                progress(i + 1, len(speeds_kmh), float(s), ff.history[-1])
+        return cls(speeds_kmh, tables, ff.span_m, ff.lead_s, ff.max_force)
+
+    def table_at(self, speed_kmh: float) -> np.ndarray:
+        """The table (N, shape (bins,)) at ``speed_kmh``: linear in speed between grid speeds."""
+        if self.speeds.size == 1:
+            return self.tables[0]
+        j = int(np.clip(np.searchsorted(self.speeds, speed_kmh) - 1, 0, self.speeds.size - 2))
+        w = float(np.clip((speed_kmh - self.speeds[j]) / (self.speeds[j + 1] - self.speeds[j]), 0.0, 1.0))
+        return (1.0 - w) * self.tables[j] + w * self.tables[j + 1]
+
+    def command_N(self, obs) -> float:
+        """Feedforward force (N) for ``obs`` (speed from obs[6], phase from obs[7:9])."""
+        speed_kmh = float(obs[6]) * 400.0
+        if speed_kmh != getattr(self, "_row_speed", None):  # the speed is constant over an episode
+            self._row, self._row_speed = self.table_at(speed_kmh).tolist(), speed_kmh
+        row = self._row
+        phi = (FeedforwardController._phase(obs) + speed_kmh / 3.6 * self.lead_s / self.span_m) % 1.0
+        pos = phi * self.bins
+        k = int(pos) % self.bins
+        frac = pos - int(pos)
+        return (1.0 - frac) * row[k] + frac * row[(k + 1) % self.bins]
+
+    def predict(self, obs):
+        return np.array([min(1.0, max(-1.0, self.command_N(obs) / self.max_force))], np.float32)
+
+    def save(self, path) -> None:
+        np.savez(path, speeds_kmh=self.speeds, tables=self.tables, span_m=self.span_m, lead_s=self.lead_s,
+                 max_force_N=self.max_force)
+
+    @classmethod
+    def load(cls, path) -> "FeedforwardSchedule":
+        with np.load(path) as d:
+            return cls(d["speeds_kmh"], d["tables"], float(d["span_m"]), float(d["lead_s"]), float(d["max_force_N"]))

@@ -1,4 +1,5 @@
-"""Any stable-baselines3 policy as a controller (deterministic actions)."""
+"""Any stable-baselines3 policy as a controller (deterministic actions), including
+residual policies trained over a feedforward schedule (``agents.residual``)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ from .base import Controller
 
 class SB3Controller(Controller):
     """Loads an SB3 ``.zip`` (SAC, TD3 or PPO, found from the file) and, when a
-    ``vecnormalize.pkl`` lies beside it, applies its observation normalisation."""
+    ``vecnormalize.pkl`` lies beside it, applies its observation normalisation.
+    When the training config beside it (``config.yaml``) has a ``residual``
+    section, the feedforward schedule beside it (``feedforward_schedule.npz``)
+    is added to the policy's scaled correction, as in training."""
 
     name = "sb3"
 
@@ -30,12 +34,20 @@ class SB3Controller(Controller):
                 last = exc
         else:
             raise ValueError(f"{self.path}: not a SAC, TD3 or PPO model ({last})")
-        self.env_kwargs = {}
+        self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
         cfg_path = self.path.with_name("config.yaml")
         if cfg_path.is_file():  # the training run's env options (observation layout, actuator)
             import yaml
 
-            self.env_kwargs = dict(yaml.safe_load(cfg_path.read_text()).get("env_kwargs") or {})
+            cfg = yaml.safe_load(cfg_path.read_text())
+            self.env_kwargs = dict(cfg.get("env_kwargs") or {})
+            if cfg.get("residual"):
+                from .feedforward import FeedforwardSchedule
+
+                sched = self.path.with_name("feedforward_schedule.npz")
+                if not sched.is_file():
+                    raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
+                self.schedule, self.scale = FeedforwardSchedule.load(sched), float(cfg["residual"]["scale"])
         self.obs_rms = None
         norm = self.path.with_name("vecnormalize.pkl")
         if norm.is_file():
@@ -45,9 +57,25 @@ class SB3Controller(Controller):
                 vn = pickle.load(fh)
             self.obs_rms, self.clip_obs, self.eps = vn.obs_rms, vn.clip_obs, vn.epsilon
 
+    # per-episode draws and training-only settings, which an evaluation sets itself
+    TRAINING_ONLY = ("speed_kmh", "final_metrics", "track_class", "catenary_perturbation", "position_error_m")
+
+    def env_options(self) -> dict:
+        """The training env's options that shape the observation (preview, section progress,
+        actuator, ...), without its per-episode randomisation."""
+        return {k: v for k, v in self.env_kwargs.items() if k not in self.TRAINING_ONLY}
+
     def predict(self, obs):
         o = np.asarray(obs, np.float32)
+        u_ff = 0.0
+        if self.schedule is not None:
+            u_ff = float(self.schedule.predict(o)[0])
+            o = np.append(o, np.float32(u_ff))
         if self.obs_rms is not None:
             o = np.clip((o - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.eps), -self.clip_obs, self.clip_obs)
         a, _ = self.model.predict(o.astype(np.float32), deterministic=True)
-        return np.asarray(a, np.float32).reshape(1)
+        a = np.asarray(a, np.float32).reshape(1)
+        if self.schedule is not None:
+            r = max(-1.0, min(1.0, float(a[0])))  # the same arithmetic as ResidualWrapper.step
+            a = np.array([max(-1.0, min(1.0, u_ff + self.scale * r))], np.float32)
+        return a

@@ -311,6 +311,13 @@ TRAIN_SCHEMA = {
     "eval_freq": Int(ge=1),
     "eval_episodes": Int(ge=1),
     "checkpoint_freq": Int(ge=1),
+    # residual policy over an ILC feedforward schedule fitted at these speeds before training
+    "residual": Optional({
+        "speeds_kmh": NumList(POS, min_len=1, increasing=True),
+        "scale": Num(gt=0.0, le=2.0),
+        "fit_seed": Optional(Int(ge=0), 1000),
+        "fit_iterations": Optional(Int(ge=1), 15),
+    }, None),
 }
 
 SCHEMAS = {

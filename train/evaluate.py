@@ -53,9 +53,7 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
 
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
-    probe = make_controller(controller_name)
-    trained_kw = {k: v for k, v in getattr(probe, "env_kwargs", {}).items()
-                  if k not in ("speed_kmh", "final_metrics", "track_class")}
+    trained_kw = make_controller(controller_name).env_options()
     rows, traces = [], {}
     for speed in speeds:
         for cls in classes:

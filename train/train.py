@@ -19,21 +19,55 @@ import yaml
 
 import cpvt_env  # noqa: F401  (registers the ids)
 from cpvt_env.config import load_config
+from cpvt_env.errors import ConfigError
 
 ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
 
 
-def _vec_env(cfg: dict, seed: int, n_envs: int | None = None):
+SCHEDULE_FILE = "feedforward_schedule.npz"
+
+
+def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
+    """Fit the ILC feedforward schedule a residual config asks for (seeds ``fit_seed``...,
+    never the training or evaluation seeds) and save it to ``path``."""
+    import gymnasium as gym
+
+    from agents.feedforward import FeedforwardSchedule
+
+    res = cfg["residual"]
+    # fitted on the nominal line (the line is known), without training-time randomisation
+    kw = {k: v for k, v in cfg["env_kwargs"].items()
+          if k not in ("speed_kmh", "catenary_perturbation", "position_error_m")}
+    kw["final_metrics"] = False
+
+    def report(i, n, speed, sigma):
+        if progress:
+            print(f"feedforward schedule {i}/{n}: {speed:g} km/h, raw sigma {sigma:.2f} N in the last pass", flush=True)
+
+    sched = FeedforwardSchedule.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kw), res["speeds_kmh"],
+                                         seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
+    sched.save(path)
+    return path
+
+
+def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | None = None):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    wrapper, wrapper_kwargs = None, None
+    if cfg.get("residual"):
+        from agents.residual import ResidualWrapper
+
+        wrapper, wrapper_kwargs = ResidualWrapper, {"schedule": str(schedule), "scale": cfg["residual"]["scale"]}
 
     env_id = cfg["env_id"]
     if "/" in env_id and cfg["vec_env"] == "subproc":  # children import the package through the module form
         env_id = "cpvt_env:" + env_id.split("/", 1)[1]
     cls = SubprocVecEnv if cfg["vec_env"] == "subproc" and (n_envs or cfg["n_envs"]) > 1 else DummyVecEnv
     return make_vec_env(env_id, n_envs=n_envs or cfg["n_envs"], seed=seed, env_kwargs=cfg["env_kwargs"],
-                        vec_env_cls=cls, monitor_kwargs={"info_keywords": INFO_KEYS})
+                        vec_env_cls=cls, monitor_kwargs={"info_keywords": INFO_KEYS},
+                        wrapper_class=wrapper, wrapper_kwargs=wrapper_kwargs)
 
 
 def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "runs/train",
@@ -46,10 +80,23 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_total = int(timesteps or cfg["n_timesteps"])
+    resolved = dict(cfg, n_timesteps=n_total, seed=seed, resumed_from=resume)
+    resolved.pop("_source", None)
+    # written first, so checkpoints can be evaluated while the run goes on
+    (out_dir / "config.yaml").write_text(yaml.safe_dump({"config": config, **resolved}, sort_keys=False))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # EN 50119 speed warnings inside the speed range are known
-        venv = _vec_env(cfg, seed)
-        eval_env = _vec_env(cfg, seed + 10_000, n_envs=1)
+        schedule = None
+        if cfg.get("residual"):
+            schedule = out_dir / SCHEDULE_FILE
+            if resume:
+                import shutil
+
+                shutil.copyfile(Path(resume) / SCHEDULE_FILE, schedule)
+            else:
+                fit_schedule(cfg, schedule, progress)
+        venv = _vec_env(cfg, seed, schedule=schedule)
+        eval_env = _vec_env(cfg, seed + 10_000, n_envs=1, schedule=schedule)
         if cfg["normalize_obs"]:
             if resume:
                 venv = VecNormalize.load(str(Path(resume) / "vecnormalize.pkl"), venv)
@@ -62,8 +109,20 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
         if resume:
             model = Algo.load(str(Path(resume) / "model.zip"), env=venv, device="cpu", tensorboard_log=tb)
         else:
+            hp = dict(cfg["hyperparams"])
+            if "noise_type" in hp:  # rl-zoo3 style: noise_type normal|ornstein-uhlenbeck, noise_std
+                import numpy as np
+                from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+                kind, std = hp.pop("noise_type"), float(hp.pop("noise_std", 0.1))
+                noise_cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+                if kind not in noise_cls:
+                    raise ConfigError(f"{cfg.get('_source', config)}: hyperparams.noise_type must be normal or "
+                                      f"ornstein-uhlenbeck, got {kind!r}")
+                n_act = venv.action_space.shape[0]
+                hp["action_noise"] = noise_cls[kind](np.zeros(n_act), std * np.ones(n_act))
             model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb,
-                         policy_kwargs=cfg["policy_kwargs"] or None, **cfg["hyperparams"])
+                         policy_kwargs=cfg["policy_kwargs"] or None, **hp)
         n_envs = venv.num_envs
         callbacks = [
             CheckpointCallback(max(cfg["checkpoint_freq"] // n_envs, 1), str(out_dir / "checkpoints"),
@@ -79,7 +138,4 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
             venv.save(str(out_dir / "vecnormalize.pkl"))
         venv.close()
         eval_env.close()
-    resolved = dict(cfg, n_timesteps=n_total, seed=seed, resumed_from=resume)
-    resolved.pop("_source", None)
-    (out_dir / "config.yaml").write_text(yaml.safe_dump({"config": config, **resolved}, sort_keys=False))
     return out_dir / "model.zip"
