@@ -1,6 +1,7 @@
 # Two entry points, each doing its own set-up on a fresh machine:
-#   make demo   - EN 50318 validation, a short SAC training run and an evaluation report of
-#                 passive / PID / feedforward / trained controllers (runs/demo/report.md + PNG)
+#   make demo   - EN 50318 validation, a short residual-TD3 training run and an evaluation report of
+#                 passive / PID / feedforward / shipped pretrained / demo-trained controllers
+#                 (runs/demo/report.md + PNG)
 #   make test   - the test suite (EN 50318 acceptance included)
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -19,7 +20,7 @@ setup: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/cpvt validate en50318 --out runs/demo
-	$(VENV)/bin/cpvt train --config sac_activepantograph --timesteps 4000 --out runs/demo/train
+	$(VENV)/bin/cpvt train --config td3_residual_activepantograph --timesteps 4000 --out runs/demo/train
 	$(PY) -m train.report --out runs/demo --model runs/demo/train/model.zip --speeds 250,300
 
 test: $(STAMP)

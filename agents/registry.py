@@ -23,7 +23,8 @@ def make_controller(name: str):
         return FeedforwardController(kp=0.1)
     if name == "pretrained":
         if not PRETRAINED.is_file():
-            raise FileNotFoundError("no pretrained model is shipped yet (agents/pretrained/model.zip)")
+            raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
+                                    "(agents/pretrained/README.md says how to rebuild it)")
         return SB3Controller(PRETRAINED)
     if name.endswith(".zip") or "/" in name:
         return SB3Controller(name)

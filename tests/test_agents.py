@@ -75,6 +75,23 @@ def test_short_training_saves_loads_evaluates(algo, hp, tmp_path):
     assert (tmp_path / "run2" / "model.zip").is_file()
 
 
+def test_pretrained_is_shipped_small_and_beats_passive(tmp_path, capsys):
+    """The shipped residual policy (agents/pretrained/): small, self-contained, and at
+    300 km/h on an evaluation seed it reduces sigma by at least 50 % (measured ~62 %),
+    keeps the mean within 3 N, never loses contact and lowers the unfiltered sigma."""
+    from agents.registry import PRETRAINED
+
+    files = sorted(PRETRAINED.parent.iterdir())
+    assert {"model.zip", "vecnormalize.pkl", "config.yaml", "feedforward_schedule.npz"} <= {f.name for f in files}
+    assert sum(f.stat().st_size for f in files) < 5 * 2**20
+    code = main(["evaluate", "--controller", "pretrained", "--speeds", "300", "--episodes", "1", "--seed", "500",
+                 "--out", str(tmp_path), "--json"])
+    assert code == 0
+    row = json.loads(capsys.readouterr().out)["rows"][0]
+    assert row["std_reduction_pct"] >= 50.0 and abs(row["mean_N"] - row["passive_mean_N"]) < 3.0
+    assert row["loss_pct"] == 0.0 and row["raw_std_N"] < row["passive_raw_std_N"]
+
+
 def test_evaluate_cli_json(tmp_path, capsys):
     code = main(["evaluate", "--controller", "pid", "--speeds", "300", "--episodes", "1", "--out", str(tmp_path),
                  "--json"])
@@ -92,7 +109,6 @@ def test_evaluate_cli_json(tmp_path, capsys):
 @pytest.mark.parametrize("argv, fragment", [
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--controller", "missing/model.zip"], "controller model not found"),
-    (["--controller", "pretrained"], "no pretrained model is shipped yet"),
     (["--controller", "pid", "--track-classes", "0"], "--track-classes must be in 1..6"),
 ])
 def test_evaluate_cli_bad_input(argv, fragment, tmp_path, capsys):

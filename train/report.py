@@ -2,6 +2,8 @@
 controllers (Markdown + PNG), as ``make demo`` writes to ``runs/demo/``.
 
 Usage: python -m train.report --out runs/demo [--model runs/demo/train/model.zip] [--speeds 250,300]
+
+Controllers: pid, feedforward, the shipped ``pretrained`` model and ``--model``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ def main() -> None:
     args = ap.parse_args()
     speeds = [int(s) for s in args.speeds.split(",")]
     out = Path(args.out)
-    controllers = ["pid", "feedforward"] + ([args.model] if args.model else [])
+    from agents.registry import PRETRAINED
+
+    controllers = ["pid", "feedforward"] + (["pretrained"] if PRETRAINED.is_file() else []) + \
+        ([args.model] if args.model else [])
     lines = ["# Active pantograph control: evaluation report", "",
              "EN 50318 catenary and pantograph, default (realistic) actuator: ±100 N, 10 ms lag, 5 ms delay, "
              "2 N sensor noise. σ of the 20 Hz filtered contact force over the two central spans, "
