@@ -1,8 +1,9 @@
 """Controllers for the active pantograph environments: one small interface
 (``predict(obs) -> action``, ``reset()``), shared by classical and learned ones.
 
-Names (``--controller``): ``passive``, ``pid``, ``feedforward``, ``pretrained``
-(the shipped model, when there is one) or a path to an SB3 ``.zip``.
+Names (``--controller``): ``passive``, ``pid``, ``feedforward``, ``feedforward+pid``,
+``pretrained`` (the shipped residual model), ``pretrained-schedule`` (its
+feedforward schedule alone) or a path to an SB3 ``.zip``.
 """
 
 from .base import Controller, PassiveController

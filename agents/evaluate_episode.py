@@ -6,7 +6,7 @@ import numpy as np
 
 
 def run_episode(env, controller, seed: int) -> dict:
-    """Returns ``{"metrics", "actuator_force_N", "dt", "reward", "clipped"}`` of one episode."""
+    """Returns ``{"metrics", "actuator_force_N", "command_N", "dt", "reward", "clipped", ...}`` of one episode."""
     controller.reset()
     obs, _ = env.reset(seed=seed)
     total = 0.0
@@ -19,6 +19,7 @@ def run_episode(env, controller, seed: int) -> dict:
         raise RuntimeError(f"episode failed: {info.get('failure')}")
     u = env.unwrapped
     return {"metrics": info["metrics"], "actuator_force_N": np.asarray(info["actuator_force_N_history"]),
+            "command_N": np.asarray(info["command_N_history"]),
             "dt": u.system.dt, "reward": total, "clipped": info["action_clipped"],
             "max_force_N": u.actuator["max_force_N"], "raw_force_N": u.sim.histories()["contact_force_N"],
             "section": u.section, "x_m": u.sim.histories()["x_m"]}

@@ -87,10 +87,15 @@ class FeedforwardSchedule(Controller):
     name = "feedforward_schedule"
 
     def __init__(self, speeds_kmh, tables, span_m: float, lead_s: float, max_force_N: float):
-        self.speeds = np.asarray(speeds_kmh, float)
-        self.tables = np.asarray(tables, float)
-        if self.speeds.ndim != 1 or self.tables.shape[0] != self.speeds.size or np.any(np.diff(self.speeds) <= 0):
+        self.speeds = np.array(speeds_kmh, float)
+        self.tables = np.array(tables, float)
+        if self.speeds.ndim != 1 or self.tables.ndim != 2 or self.tables.shape[0] != self.speeds.size \
+                or np.any(np.diff(self.speeds) <= 0):
             raise ValueError("feedforward schedule: speeds must increase and match the tables' first axis")
+        if not (np.all(np.isfinite(self.tables)) and np.all(np.isfinite(self.speeds))):
+            raise ValueError("feedforward schedule: tables and speeds must be finite")
+        self.speeds.setflags(write=False)  # command_N caches a row per speed
+        self.tables.setflags(write=False)
         self.span_m, self.lead_s, self.max_force = float(span_m), float(lead_s), float(max_force_N)
         self.bins = self.tables.shape[1]
 

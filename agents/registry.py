@@ -21,6 +21,13 @@ def make_controller(name: str):
         return FeedforwardController()
     if name == "feedforward+pid":
         return FeedforwardController(kp=0.1)
+    if name == "pretrained-schedule":  # the shipped controller's feedforward alone (no policy)
+        from .feedforward import FeedforwardSchedule
+
+        path = PRETRAINED.with_name("feedforward_schedule.npz")
+        if not path.is_file():
+            raise FileNotFoundError(f"pretrained schedule missing: {path}")
+        return FeedforwardSchedule.load(path)
     if name == "pretrained":
         if not PRETRAINED.is_file():
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
@@ -28,4 +35,5 @@ def make_controller(name: str):
         return SB3Controller(PRETRAINED)
     if name.endswith(".zip") or "/" in name:
         return SB3Controller(name)
-    raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, pretrained, or a .zip)")
+    raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, pretrained, "
+                     "pretrained-schedule, or a .zip)")

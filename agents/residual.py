@@ -12,6 +12,7 @@ about to do. Out-of-range residual actions are clipped and counted in
 from __future__ import annotations
 
 import math
+import os
 
 import gymnasium as gym
 import numpy as np
@@ -29,8 +30,14 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         super().__init__(env)
         if not (math.isfinite(scale) and 0 < scale <= 2):
             raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
-        self.schedule = FeedforwardSchedule.load(schedule) if isinstance(schedule, str) else schedule
+        self.schedule = FeedforwardSchedule.load(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
         self.scale = float(scale)
+        u = env.unwrapped
+        span_m = u.cat_cfg["spans"]["length_m"]
+        if self.schedule.max_force != u.actuator["max_force_N"] or self.schedule.span_m != span_m:
+            raise ValueError(f"feedforward schedule fitted for max_force_N {self.schedule.max_force:g} and spans of "
+                             f"{self.schedule.span_m:g} m; this env has {u.actuator['max_force_N']:g} N and "
+                             f"{u.cat_cfg['spans']['length_m']:g} m")
         lo, hi = env.observation_space.low, env.observation_space.high
         self.observation_space = spaces.Box(np.append(lo, -1.0).astype(np.float32),
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)

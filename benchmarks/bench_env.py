@@ -11,7 +11,9 @@ steps each, so that drifts of this shared machine's speed hit every reading alik
 - the physics of a control step, amortised over one long call;
 - the physics in the env's call pattern: one simulator call per control step, with
   the actuator model;
-- the env inside the shipped controller's ``ResidualWrapper`` (schedule lookup).
+- the env inside the shipped controller's ``ResidualWrapper`` (schedule lookup), with
+  the shipped model's env options (elasticity preview, section progress); the policy's
+  forward pass is not included.
 Reported: the median of each, and the median of the per-round overhead ratios.
 """
 
@@ -54,9 +56,12 @@ def main() -> None:
     from agents.residual import ResidualWrapper
 
     renv = None
-    if PRETRAINED.is_file():
-        renv = ResidualWrapper(gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, final_metrics=False),
-                               str(PRETRAINED.with_name("feedforward_schedule.npz")), 0.3)
+    if PRETRAINED.is_file():  # the shipped controller's env options (preview, section progress) and scale
+        from agents import SB3Controller
+
+        shipped = SB3Controller(PRETRAINED)
+        renv = ResidualWrapper(gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, final_metrics=False,
+                                        **shipped.env_options()), shipped.schedule, shipped.scale)
         renv.reset(seed=0)
     act = {"delay_buf": np.zeros(5), "delay_pos": np.zeros(1, np.int64), "lag_a": 0.1, "stage": 0,
            "f_act": np.zeros(1)}

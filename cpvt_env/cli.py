@@ -89,7 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--resume", default=None, help="directory of a previous run to continue from")
 
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
-    e.add_argument("--controller", required=True, help="passive, pid, feedforward, feedforward+pid, pretrained or an SB3 .zip")
+    e.add_argument("--controller", required=True,
+                   help="passive, pid, feedforward, feedforward+pid, pretrained, pretrained-schedule or an SB3 .zip")
     e.add_argument("--env", default="cpvt_env/ActivePantograph-v0", help="environment id")
     e.add_argument("--speeds", type=_speed_list, default=[200.0, 250.0, 300.0, 325.0])
     e.add_argument("--track-classes", default="1,3,6", help="comma-separated FRA classes (CPVT env only)")

@@ -58,7 +58,8 @@ def main() -> None:
             d = Path(tmp) / label
             d.mkdir()
             shutil.copy(model, d / "model.zip")
-            shutil.copy(norm, d / "vecnormalize.pkl")
+            if norm.is_file():  # absent when the run did not normalise observations
+                shutil.copy(norm, d / "vecnormalize.pkl")
             for f in ("config.yaml", "feedforward_schedule.npz"):
                 if (run / f).is_file():
                     shutil.copy(run / f, d / f)
@@ -66,7 +67,9 @@ def main() -> None:
             kw = ctrl.env_options()
             cells, reds, ok = [], [], True
             for s in speeds:
-                env = envs.setdefault(s, gym.make(ENV, speed_kmh=s, **kw))
+                if s not in envs:
+                    envs[s] = gym.make(ENV, speed_kmh=s, **kw)
+                env = envs[s]
                 if s not in passive:
                     passive[s] = [run_episode(env, PassiveController(), sd)["metrics"] for sd in seeds]
                 ctl = [run_episode(env, ctrl, sd)["metrics"] for sd in seeds]

@@ -79,24 +79,31 @@ def test_section_progress_runs_from_zero_to_one():
     obs_all, _ = rollout(env, 0)
     p = obs_all[:, -2]  # the last column of rollout() is the reward
     assert np.all(np.diff(p) > 0) and p[-1] == pytest.approx(1.0, abs=1e-12)
+    # 250 km/h: the section is not a whole number of control steps; the last value is still 1
+    p = rollout(make(speed_kmh=250.0, section_progress=True, **FAST), 0)[0][:, -2]
+    assert np.all(np.diff(p) > 0) and p.max() == 1.0 and p[-2] < 1.0
+    with pytest.raises(ValueError, match="section_progress must be true or false"):
+        make(speed_kmh=300.0, section_progress="false")
 
 
 def test_reward_filter_is_a_causal_lowpass_of_every_physics_step():
     from scipy.signal import butter, sosfilt, sosfilt_zi
 
     env = make(speed_kmh=300.0, reward_filter_hz=20.0, **FAST)
-    env.reset(seed=0)
-    k0 = env.unwrapped.sim.steps_done
-    used = [env.step(np.array([0.2 * np.sin(0.3 * k)], np.float32))[4]["reward_force_N"] for k in range(40)]
-    f = env.unwrapped.sim.contact_force_history(k0 - 1)  # the force at reset, then every physics step
     sos = butter(2, 20.0, fs=1000.0, output="sos")
-    y, _ = sosfilt(sos, f[1:], zi=sosfilt_zi(sos) * f[0])
-    assert np.allclose(used, y[env.unwrapped.n_sub - 1::env.unwrapped.n_sub], rtol=1e-12, atol=1e-9)
+    for episode in range(2):  # the filter restarts at rest on the new episode's force
+        env.reset(seed=episode)
+        k0 = env.unwrapped.sim.steps_done
+        used = [env.step(np.array([0.2 * np.sin(0.3 * k)], np.float32))[4]["reward_force_N"] for k in range(40)]
+        f = env.unwrapped.sim.contact_force_history(k0 - 1)  # the force at reset, then every physics step
+        y, _ = sosfilt(sos, f[1:], zi=sosfilt_zi(sos) * f[0])
+        assert np.allclose(used, y[env.unwrapped.n_sub - 1::env.unwrapped.n_sub], rtol=1e-12, atol=1e-9)
     raw = make(speed_kmh=300.0, **FAST)
     raw.reset(seed=0)
     assert raw.step(np.zeros(1, np.float32))[4]["reward_force_N"] == raw.unwrapped.sim.state.c_lam[0]
-    with pytest.raises(ValueError, match="reward_filter_hz"):
-        make(speed_kmh=300.0, reward_filter_hz=900.0)
+    for bad in (900.0, True, -5.0, "20"):
+        with pytest.raises(ValueError, match="reward_filter_hz"):
+            make(speed_kmh=300.0, reward_filter_hz=bad)
 
 
 def test_control_dt_and_render_fps():

@@ -33,6 +33,10 @@ def test_schedule_interpolates_in_speed_and_phase(tmp_path):
     assert s.command_N(_obs(300.0, 0.25)) == pytest.approx(60.0, rel=1e-6)
     assert s.command_N(_obs(275.0, 0.25)) == pytest.approx(45.0, rel=1e-6)  # halfway in speed
     assert s.command_N(_obs(400.0, 0.25)) == pytest.approx(60.0, rel=1e-6)  # outside: nearest table
+    assert s.command_N(_obs(100.0, 0.25)) == pytest.approx(30.0, rel=1e-6)
+    assert s.command_N(_obs(275.0, 0.25)) == pytest.approx(45.0, rel=1e-6)  # the per-speed cache follows the speed
+    with pytest.raises(ValueError):
+        s.tables[0, 0] = 1.0  # read-only: the cached rows cannot go stale
     assert s.command_N(_obs(300.0, 0.25 + 0.5 / 240)) == pytest.approx(60 * 0.5 * (
         np.sin(2 * np.pi * 60 / 240) + np.sin(2 * np.pi * 61 / 240)), rel=1e-6)  # between bins: linear
     s.save(tmp_path / "s.npz")
@@ -68,6 +72,9 @@ def test_residual_wrapper_adds_scaled_correction_and_checks_input():
         env.step(np.array([np.nan], np.float32))
     with pytest.raises(ValueError, match="residual scale"):
         ResidualWrapper(env.unwrapped, _toy_schedule(), 0.0)
+    with pytest.raises(ValueError, match="schedule fitted for max_force_N 100"):
+        ResidualWrapper(gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, actuator="harsh", **KW),
+                        _toy_schedule(), 0.3)
 
 
 def test_residual_training_end_to_end(tmp_path):
@@ -103,3 +110,53 @@ def test_residual_training_end_to_end(tmp_path):
         o_wrap, *_, info = wrapped.step(r)
         assert np.array_equal(o_plain, o_wrap[:-1])
     assert np.isfinite(run_episode(plain, ctrl, 3)["metrics"]["std_N"])
+
+
+def _train_cfg(tmp_path, **over):
+    cfg = {"algo": "td3", "env_id": "cpvt_env/ActivePantograph-v0",
+           "env_kwargs": {"speed_kmh": 300.0, "final_metrics": False, **KW},
+           "residual": {"speeds_kmh": [290.0, 310.0], "scale": 0.3, "fit_iterations": 1},
+           "n_envs": 1, "vec_env": "dummy", "normalize_obs": True, "n_timesteps": 200, "policy": "MlpPolicy",
+           "hyperparams": {"learning_starts": 100}, "eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 1000}
+    for k, v in over.items():
+        cfg[k] = v
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    return str(p)
+
+
+@pytest.mark.parametrize("over, fragment", [
+    ({"residual": {"speeds_kmh": [310.0, 320.0], "scale": 0.3}}, "residual.speeds_kmh (310..320) must cover"),
+    ({"residual": {"speeds_kmh": [290.0, 310.0], "scale": 5.0}}, "residual.scale: must be <= 2"),
+    ({"hyperparams": {"noise_type": "pink"}}, "hyperparams.noise_type must be normal or ornstein-uhlenbeck"),
+    ({"hyperparams": {"noise_type": "normal", "noise_std": -1}}, "hyperparams.noise_std must be a positive"),
+    ({"algo": "ppo", "hyperparams": {"noise_type": "normal"}}, "PPO takes no action noise"),
+    ({"env_kwargs": {"speed_kmh": 300.0, "reward_filter_hz": -1.0}}, "env_kwargs: reward_filter_hz must be"),
+])
+def test_train_config_errors_are_one_line(over, fragment, tmp_path, capsys):
+    from cpvt_env.cli import main
+
+    assert main(["train", "--config", _train_cfg(tmp_path, **over), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and err.count("\n") == 0
+
+
+def test_resume_without_schedule_and_missing_files_are_reported(tmp_path, capsys, monkeypatch):
+    from cpvt_env.cli import main
+
+    assert main(["train", "--config", _train_cfg(tmp_path), "--resume", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "has no feedforward_schedule.npz" in capsys.readouterr().err
+    import agents.registry as reg
+
+    monkeypatch.setattr(reg, "PRETRAINED", tmp_path / "nowhere" / "model.zip")
+    with pytest.raises(FileNotFoundError, match="pretrained model missing"):
+        reg.make_controller("pretrained")
+    # a residual model without its schedule beside it
+    d = tmp_path / "res"
+    d.mkdir()
+    import shutil
+
+    shutil.copy(reg.Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "model.zip", d / "model.zip")
+    shutil.copy(reg.Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "config.yaml", d / "config.yaml")
+    with pytest.raises(FileNotFoundError, match="needs feedforward_schedule.npz beside it"):
+        SB3Controller(d / "model.zip")

@@ -5,8 +5,10 @@ Per row: mean, sigma, max, min and loss of the 20 Hz filtered contact force
 over the controlled section (the ``cpvt simulate`` metrics), the sigma reduction
 against passive in %, the sigma of the *unfiltered* force (a controller that
 trades low-frequency variation for chatter shows here), the shift of the mean,
-the actuator force rms, its rms above 20 Hz and the share of control steps in
-saturation. Controllers with a ``fit`` step (feedforward) are fitted on seeds
+the actuator force rms, its rms above 20 Hz, the share of physics steps with the
+actuator force at its limit (``saturation_pct``) and the share of control steps
+whose command is at the limit (``command_saturation_pct``; the lag keeps the force
+itself from reaching it). Controllers with a ``fit`` step (feedforward) are fitted on seeds
 ``1000 + ...``, never on the evaluation seeds.
 """
 
@@ -43,6 +45,8 @@ def _episode_figures(ep: dict) -> dict:
         "actuator_rms_N": float(np.sqrt(np.mean(f**2))) if len(f) else 0.0,
         "actuator_hf_rms_N": _hf_rms(f, ep["dt"]),
         "saturation_pct": float(100.0 * np.mean(np.abs(f) >= 0.999 * ep["max_force_N"])) if len(f) else 0.0,
+        "command_saturation_pct": float(100.0 * np.mean(np.abs(ep["command_N"]) >= 0.999 * ep["max_force_N"]))
+        if len(ep["command_N"]) else 0.0,
     }
 
 
@@ -81,7 +85,7 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
                 "max_N": avg["max_N"], "min_N": avg["min_N"], "loss_pct": avg["loss_pct"],
                 "raw_std_N": avg["raw_std_N"], "passive_raw_std_N": float(np.mean([p["raw_std_N"] for p in pas])),
                 "actuator_rms_N": avg["actuator_rms_N"], "actuator_hf_rms_N": avg["actuator_hf_rms_N"],
-                "saturation_pct": avg["saturation_pct"],
+                "saturation_pct": avg["saturation_pct"], "command_saturation_pct": avg["command_saturation_pct"],
             })
     return {"env": env_id, "controller": controller_name, "seed": seed, "rows": rows}, traces
 
@@ -90,7 +94,8 @@ def format_table(res: dict) -> str:
     cols = [("speed_kmh", "speed"), ("track_class", "class"), ("passive_std_N", "σ pas"), ("std_N", "σ ctl"),
             ("std_reduction_pct", "Δσ %"), ("passive_mean_N", "Fm pas"), ("mean_N", "Fm ctl"), ("min_N", "min"),
             ("loss_pct", "loss %"), ("passive_raw_std_N", "σraw pas"), ("raw_std_N", "σraw ctl"),
-            ("actuator_rms_N", "act rms"), ("actuator_hf_rms_N", "act>20Hz"), ("saturation_pct", "sat %")]
+            ("actuator_rms_N", "act rms"), ("actuator_hf_rms_N", "act>20Hz"), ("saturation_pct", "sat %"),
+            ("command_saturation_pct", "cmd sat %")]
     lines = [f"{res['controller']} on {res['env']}", " ".join(f"{h:>9}" for _, h in cols)]
     for r in res["rows"]:
         lines.append(" ".join(f"{r[k]:>9.2f}" if isinstance(r[k], float) else f"{str(r[k]):>9}" for k, _ in cols))

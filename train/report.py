@@ -32,8 +32,9 @@ def main() -> None:
              "2 N sensor noise. σ of the 20 Hz filtered contact force over the two central spans, "
              f"against passive on the same seeds ({args.episodes} episode(s) per speed).", "",
              "| controller | speed (km/h) | σ passive (N) | σ (N) | σ reduction (%) | mean shift (N) | "
-             "raw σ passive / ctl (N) | actuator rms (N) | > 20 Hz rms (N) | saturation (%) | loss (%) |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "raw σ passive / ctl (N) | actuator rms (N) | > 20 Hz rms (N) | saturation (%) | command at limit (%) | "
+             "loss (%) |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     figs = []
     for name in controllers:
         res, traces = evaluate(name, speeds=speeds, episodes=args.episodes)
@@ -44,7 +45,8 @@ def main() -> None:
             lines.append(f"| {label} | {r['speed_kmh']} | {r['passive_std_N']:.2f} | {r['std_N']:.2f} | "
                          f"{r['std_reduction_pct']:.1f} | {r['mean_N'] - r['passive_mean_N']:+.2f} | "
                          f"{r['passive_raw_std_N']:.2f} / {r['raw_std_N']:.2f} | {r['actuator_rms_N']:.1f} | "
-                         f"{r['actuator_hf_rms_N']:.1f} | {r['saturation_pct']:.1f} | {r['loss_pct']:.2f} |")
+                         f"{r['actuator_hf_rms_N']:.1f} | {r['saturation_pct']:.1f} | "
+                         f"{r['command_saturation_pct']:.1f} | {r['loss_pct']:.2f} |")
         figs += [f"![{label}: contact force, passive and controlled]({sub.name}/contact_force.png)", ""]
     (out / "report.md").write_text("\n".join(lines + [""] + figs))
     print(f"wrote {out / 'report.md'}")

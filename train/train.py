@@ -1,10 +1,12 @@
 """``cpvt train``: stable-baselines3 training from an rl-zoo3-style YAML config
 (``configs/train/<algo>_<env>.yaml``).
 
-Writes to ``--out``: ``model.zip``, ``vecnormalize.pkl`` (observation
-statistics, when normalised), ``config.yaml`` (the resolved config and the
-command's arguments), ``checkpoints/``, ``eval/`` (EvalCallback logs and the
-best model) and TensorBoard logs in ``tb/`` when tensorboard is installed.
+Writes to ``--out``: ``config.yaml`` (the resolved config and the command's
+arguments; written first), ``feedforward_schedule.npz`` (with a ``residual``
+section: the ILC schedule, fitted before training), ``model.zip``,
+``vecnormalize.pkl`` (observation statistics, when normalised),
+``checkpoints/``, ``eval/`` (EvalCallback logs and the best model) and
+TensorBoard logs in ``tb/`` when tensorboard is installed.
 Episode metrics reach the logs through ``Monitor(info_keywords=...)``.
 ``--resume DIR`` continues from the model and statistics saved in DIR.
 """
@@ -70,6 +72,31 @@ def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | N
                         wrapper_class=wrapper, wrapper_kwargs=wrapper_kwargs)
 
 
+def _check_before_training(cfg: dict, src: str, resume: str | None):
+    """One-line ConfigErrors for what would otherwise fail minutes later; returns (noise_type, noise_std) or None."""
+    hp = cfg["hyperparams"]
+    noise = None
+    if "noise_type" in hp or "noise_std" in hp:
+        kind, std = hp.get("noise_type"), hp.get("noise_std", 0.1)
+        if cfg["algo"] == "ppo":
+            raise ConfigError(f"{src}: hyperparams.noise_type: PPO takes no action noise (SAC, TD3 only)")
+        if kind not in ("normal", "ornstein-uhlenbeck"):
+            raise ConfigError(f"{src}: hyperparams.noise_type must be normal or ornstein-uhlenbeck, got {kind!r}")
+        if isinstance(std, bool) or not isinstance(std, (int, float)) or not std > 0:
+            raise ConfigError(f"{src}: hyperparams.noise_std must be a positive number, got {std!r}")
+        noise = (kind, float(std))
+    res = cfg.get("residual")
+    if res:
+        sp = cfg["env_kwargs"].get("speed_kmh", 300.0)
+        lo, hi = (min(sp), max(sp)) if isinstance(sp, (list, tuple)) else (sp, sp)
+        if lo < res["speeds_kmh"][0] or hi > res["speeds_kmh"][-1]:
+            raise ConfigError(f"{src}: residual.speeds_kmh ({res['speeds_kmh'][0]:g}..{res['speeds_kmh'][-1]:g}) "
+                              f"must cover env_kwargs.speed_kmh ({lo:g}..{hi:g})")
+        if resume and not (Path(resume) / SCHEDULE_FILE).is_file():
+            raise ConfigError(f"{src}: residual: --resume {resume} has no {SCHEDULE_FILE}")
+    return noise
+
+
 def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "runs/train",
           resume: str | None = None, progress: bool = True) -> Path:
     import stable_baselines3 as sb3
@@ -77,6 +104,8 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
     from stable_baselines3.common.vec_env import VecNormalize
 
     cfg = load_config("train", config)
+    src = cfg.get("_source", config)
+    noise = _check_before_training(cfg, src, resume)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_total = int(timesteps or cfg["n_timesteps"])
@@ -92,11 +121,18 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
             if resume:
                 import shutil
 
-                shutil.copyfile(Path(resume) / SCHEDULE_FILE, schedule)
+                if (Path(resume) / SCHEDULE_FILE).resolve() != schedule.resolve():
+                    shutil.copyfile(Path(resume) / SCHEDULE_FILE, schedule)
             else:
-                fit_schedule(cfg, schedule, progress)
-        venv = _vec_env(cfg, seed, schedule=schedule)
-        eval_env = _vec_env(cfg, seed + 10_000, n_envs=1, schedule=schedule)
+                try:
+                    fit_schedule(cfg, schedule, progress)
+                except (ValueError, TypeError) as exc:  # a bad env option
+                    raise ConfigError(f"{src}: env_kwargs: {exc}") from None
+        try:
+            venv = _vec_env(cfg, seed, schedule=schedule)
+            eval_env = _vec_env(cfg, seed + 10_000, n_envs=1, schedule=schedule)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{src}: env_kwargs: {exc}") from None
         if cfg["normalize_obs"]:
             if resume:
                 venv = VecNormalize.load(str(Path(resume) / "vecnormalize.pkl"), venv)
@@ -109,18 +145,14 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
         if resume:
             model = Algo.load(str(Path(resume) / "model.zip"), env=venv, device="cpu", tensorboard_log=tb)
         else:
-            hp = dict(cfg["hyperparams"])
-            if "noise_type" in hp:  # rl-zoo3 style: noise_type normal|ornstein-uhlenbeck, noise_std
+            hp = {k: v for k, v in cfg["hyperparams"].items() if k not in ("noise_type", "noise_std")}
+            if noise is not None:
                 import numpy as np
                 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-                kind, std = hp.pop("noise_type"), float(hp.pop("noise_std", 0.1))
                 noise_cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
-                if kind not in noise_cls:
-                    raise ConfigError(f"{cfg.get('_source', config)}: hyperparams.noise_type must be normal or "
-                                      f"ornstein-uhlenbeck, got {kind!r}")
                 n_act = venv.action_space.shape[0]
-                hp["action_noise"] = noise_cls[kind](np.zeros(n_act), std * np.ones(n_act))
+                hp["action_noise"] = noise_cls[noise[0]](np.zeros(n_act), noise[1] * np.ones(n_act))
             model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb,
                          policy_kwargs=cfg["policy_kwargs"] or None, **hp)
         n_envs = venv.num_envs

@@ -90,8 +90,9 @@ controller is not told. Such episodes build their catenary (about 1 s).)
 
 ## Version history
 
-* v0: first release (``section_progress`` added as an option, off by default: the
-  default observation layout is unchanged).
+* v0: first release. Added later, off by default (the default observation layout
+  and reward are unchanged): ``section_progress``, ``reward_filter_hz``,
+  ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``.
 """
 
 from __future__ import annotations
@@ -162,7 +163,8 @@ class ActivePantographEnv(gym.Env):
         self._reward_sos = None
         if reward_filter_hz is not None:
             nyq = 0.5 / self.system.dt
-            if not (isinstance(reward_filter_hz, (int, float)) and 0 < reward_filter_hz < nyq):
+            if isinstance(reward_filter_hz, bool) or not (isinstance(reward_filter_hz, (int, float, np.number))
+                                                          and 0 < reward_filter_hz < nyq):
                 raise ValueError(f"reward_filter_hz must be a number in (0, {nyq:g}) Hz, got {reward_filter_hz!r}")
             from scipy.signal import butter
 
@@ -182,6 +184,8 @@ class ActivePantographEnv(gym.Env):
         self.track_classes = (track_class,) if isinstance(track_class, int) else tuple(track_class)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        if not isinstance(section_progress, (bool, np.bool_)):
+            raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
         n_obs = 9 + len(self.preview_m) + self.section_progress
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float32)
@@ -302,6 +306,7 @@ class ActivePantographEnv(gym.Env):
         self._end_step = int(math.floor((self.section[1] - self.sim.x0) / (self.sim.speed_ms * self.system.dt)))
         self._start_step = self.sim.steps_done
         self._act_hist = []
+        self._cmd_hist = []  # commanded force per control step (after clipping to the limit), N
         self._forces = []
         if self._reward_sos is not None:  # filter state at rest on the current force (no start transient)
             from scipy.signal import sosfilt_zi
@@ -342,7 +347,7 @@ class ActivePantographEnv(gym.Env):
             for i, d in enumerate(self.preview_m):
                 o[9 + i] = (np.interp((x + d) % self._span, xs, e) - em) / em
         if self.section_progress:
-            o[-1] = (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)
+            o[-1] = min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1))
         return o
 
     def _info(self, reward: float, terms: dict) -> dict:
@@ -361,6 +366,7 @@ class ActivePantographEnv(gym.Env):
             self._clipped += 1
         cmd = max(-1.0, min(1.0, a0)) * self.actuator["max_force_N"]
         k0 = self.sim.steps_done
+        self._cmd_hist.append(cmd)
         try:
             if self._fast:
                 _, lost, fh = self.sim.advance_actuated(self.n_sub, cmd, self._act_state)
@@ -385,9 +391,9 @@ class ActivePantographEnv(gym.Env):
             info["failure"] = str(exc)
             return self._obs_safe(), -10.0, True, False, info
         F = float(self.sim.state.c_lam[0])
+        self._forces.append(F)
         if self._reward_sos is not None:
             F = self._filtered_force(self.sim.contact_force_history(k0))
-        self._forces.append(F)
         terms = {"force": -self.weights["force"] * ((F - self.target) / F_SCALE) ** 2,
                  "loss": -self.weights["loss"] * float(lost > 0),
                  "effort": -self.weights["effort"] * (self.f_act / self.actuator["max_force_N"]) ** 2}
@@ -404,6 +410,7 @@ class ActivePantographEnv(gym.Env):
             res = self.sim.result(self.section)
             info["metrics"] = res.metrics
             info["actuator_force_N_history"] = np.asarray(self._act_hist)
+            info["command_N_history"] = np.asarray(self._cmd_hist)
         return obs, reward, False, truncated, info
 
     def _filtered_force(self, samples: np.ndarray) -> float:
