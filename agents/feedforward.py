@@ -98,6 +98,7 @@ class FeedforwardSchedule(Controller):
         self.tables.setflags(write=False)
         self.span_m, self.lead_s, self.max_force = float(span_m), float(lead_s), float(max_force_N)
         self.bins = self.tables.shape[1]
+        self._row, self._row_speed = None, None  # the table at the last speed seen (constant over an episode)
 
     @classmethod
     def fit_grid(cls, make_env, speeds_kmh, seed: int = 0, progress=None, **ff_kwargs):
@@ -123,7 +124,7 @@ class FeedforwardSchedule(Controller):
     def command_N(self, obs) -> float:
         """Feedforward force (N) for ``obs`` (speed from obs[6], phase from obs[7:9])."""
         speed_kmh = float(obs[6]) * 400.0
-        if speed_kmh != getattr(self, "_row_speed", None):  # the speed is constant over an episode
+        if speed_kmh != self._row_speed:
             self._row, self._row_speed = self.table_at(speed_kmh).tolist(), speed_kmh
         row = self._row
         phi = (FeedforwardController._phase(obs) + speed_kmh / 3.6 * self.lead_s / self.span_m) % 1.0

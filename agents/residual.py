@@ -21,6 +21,21 @@ from gymnasium import spaces
 from .feedforward import FeedforwardSchedule
 
 
+def with_feedforward(obs: np.ndarray, u_ff: float) -> np.ndarray:
+    """The policy's observation: ``obs`` with the feedforward command ``u_ff`` appended (float32)."""
+    out = np.empty(obs.shape[0] + 1, np.float32)
+    out[:-1] = obs
+    out[-1] = u_ff
+    return out
+
+
+def residual_command(u_ff: float, action: float, scale: float) -> tuple[float, float]:
+    """(residual clipped to [-1, 1], command ``clip(u_ff + scale * residual, -1, 1)``), both as
+    fractions of ``max_force_N``: the one arithmetic of training and of ``SB3Controller``."""
+    r = max(-1.0, min(1.0, float(action)))
+    return r, max(-1.0, min(1.0, u_ff + scale * r))
+
+
 class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """``schedule``: a :class:`FeedforwardSchedule` or the path of its ``.npz``; ``scale``: the
     largest correction as a fraction of ``max_force_N``."""
@@ -37,7 +52,7 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.schedule.max_force != u.actuator["max_force_N"] or self.schedule.span_m != span_m:
             raise ValueError(f"feedforward schedule fitted for max_force_N {self.schedule.max_force:g} and spans of "
                              f"{self.schedule.span_m:g} m; this env has {u.actuator['max_force_N']:g} N and "
-                             f"{u.cat_cfg['spans']['length_m']:g} m")
+                             f"{span_m:g} m")
         lo, hi = env.observation_space.low, env.observation_space.high
         self.observation_space = spaces.Box(np.append(lo, -1.0).astype(np.float32),
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)
@@ -46,10 +61,7 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
         self._u_ff = float(self.schedule.predict(obs)[0])
-        out = np.empty(obs.shape[0] + 1, np.float32)
-        out[:-1] = obs
-        out[-1] = self._u_ff
-        return out
+        return with_feedforward(obs, self._u_ff)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -62,8 +74,7 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"residual action must be one finite number in [-1, 1], got {action!r}")
         if abs(a[0]) > 1.0:
             self._clipped += 1
-        r = max(-1.0, min(1.0, float(a[0])))
-        total = max(-1.0, min(1.0, self._u_ff + self.scale * r))
+        r, total = residual_command(self._u_ff, a[0], self.scale)
         obs, reward, term, trunc, info = self.env.step(np.array([total], np.float32))
         info["feedforward_action"], info["residual_action"], info["residual_clipped"] = self._u_ff, r, self._clipped
         return self._augment(obs), reward, term, trunc, info

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .base import Controller
+from .residual import residual_command, with_feedforward
 
 
 class SB3Controller(Controller):
@@ -70,12 +71,11 @@ class SB3Controller(Controller):
         u_ff = 0.0
         if self.schedule is not None:
             u_ff = float(self.schedule.predict(o)[0])
-            o = np.append(o, np.float32(u_ff))
+            o = with_feedforward(o, u_ff)
         if self.obs_rms is not None:
             o = np.clip((o - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.eps), -self.clip_obs, self.clip_obs)
         a, _ = self.model.predict(o.astype(np.float32), deterministic=True)
         a = np.asarray(a, np.float32).reshape(1)
         if self.schedule is not None:
-            r = max(-1.0, min(1.0, float(a[0])))  # the same arithmetic as ResidualWrapper.step
-            a = np.array([max(-1.0, min(1.0, u_ff + self.scale * r))], np.float32)
+            a = np.array([residual_command(u_ff, a[0], self.scale)[1]], np.float32)
         return a

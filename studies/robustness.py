@@ -47,11 +47,15 @@ def main() -> None:
         print("| case | controller | σ passive (N) | σ controlled (N) | σ reduction, mean (min … max) | mean shift (N) |")
         print("|---|---|---:|---:|---:|---:|")
         for label, case_kw in CASES:
+            # passive once per case: observation options draw nothing, so every controller's env
+            # gives the passive run the same catenary and noise for a seed
+            base = gym.make(ENV, speed_kmh=args.speed, **case_kw)
+            passive = [run_episode(base, PassiveController(), s)["metrics"] for s in range(args.episodes)]
             for name, (ctrl, kw) in ctrls.items():
                 env = gym.make(ENV, speed_kmh=args.speed, **kw, **case_kw)
                 p, c, dm = [], [], []
                 for s in range(args.episodes):
-                    mp = run_episode(env, PassiveController(), s)["metrics"]
+                    mp = passive[s]
                     mc = run_episode(env, ctrl, s)["metrics"]
                     p.append(mp["std_N"]); c.append(mc["std_N"]); dm.append(mc["mean_N"] - mp["mean_N"])
                 red = 100 * (1 - np.array(c) / np.array(p))

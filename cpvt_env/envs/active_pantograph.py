@@ -166,9 +166,11 @@ class ActivePantographEnv(gym.Env):
             if isinstance(reward_filter_hz, bool) or not (isinstance(reward_filter_hz, (int, float, np.number))
                                                           and 0 < reward_filter_hz < nyq):
                 raise ValueError(f"reward_filter_hz must be a number in (0, {nyq:g}) Hz, got {reward_filter_hz!r}")
-            from scipy.signal import butter
+            from scipy.signal import butter, sosfilt_zi
 
-            self._reward_sos = butter(2, float(reward_filter_hz), fs=1.0 / self.system.dt, output="sos")[0]
+            sos = butter(2, float(reward_filter_hz), fs=1.0 / self.system.dt, output="sos")
+            self._reward_sos = sos[0]
+            self._reward_zi = sosfilt_zi(sos)[0]  # filter state at rest on a unit input
         self.reward_filter_hz = reward_filter_hz
         self.weights = w
         self.preview_m = tuple(float(d) for d in preview_m)
@@ -309,9 +311,7 @@ class ActivePantographEnv(gym.Env):
         self._cmd_hist = []  # commanded force per control step (after clipping to the limit), N
         self._forces = []
         if self._reward_sos is not None:  # filter state at rest on the current force (no start transient)
-            from scipy.signal import sosfilt_zi
-
-            self._rf_z = sosfilt_zi(self._reward_sos[None, :])[0] * float(self.sim.state.c_lam[0])
+            self._rf_z = self._reward_zi * float(self.sim.state.c_lam[0])
             self._rf_y = float(self.sim.state.c_lam[0])
         return self._obs(), self._info(0.0, {})
 
