@@ -19,8 +19,8 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/cpvt validate en50318 --out runs/demo
-	$(VENV)/bin/cpvt train --config td3_residual_activepantograph --timesteps 4000 --out runs/demo/train
+	$(VENV)/bin/cpvt validate en50318 --out runs/demo --overwrite
+	$(VENV)/bin/cpvt train --config td3_residual_activepantograph --timesteps 4000 --out runs/demo/train --overwrite
 	$(PY) -m train.report --out runs/demo --model runs/demo/train/model.zip --speeds 250,300
 
 test: $(STAMP)

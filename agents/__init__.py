@@ -3,7 +3,9 @@
 
 Names (``--controller``): ``passive``, ``pid``, ``feedforward``, ``feedforward+pid``,
 ``pretrained`` (the shipped residual model), ``pretrained-schedule`` (its
-feedforward schedule alone) or a path to an SB3 ``.zip``.
+feedforward schedule alone) or the path of a trained model (``STEM.zip``, loaded from its safe
+form ``STEM.policy.pt`` / ``STEM.json`` / ``STEM.norm.npz``; a bare SB3 zip or pickle only with
+``trust_pickle=True``, since unpickling can run code: see ``agents/safe_model.py``).
 """
 
 from .base import Controller, PassiveController

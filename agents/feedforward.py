@@ -142,5 +142,14 @@ class FeedforwardSchedule(Controller):
 
     @classmethod
     def load(cls, path) -> "FeedforwardSchedule":
-        with np.load(path) as d:
-            return cls(d["speeds_kmh"], d["tables"], float(d["span_m"]), float(d["lead_s"]), float(d["max_force_N"]))
+        from cpvt_env.errors import InputError
+
+        try:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
+                return cls(d["speeds_kmh"], d["tables"], float(d["span_m"]), float(d["lead_s"]),
+                           float(d["max_force_N"]))
+        except FileNotFoundError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - truncated or foreign file: BadZipFile, KeyError, ValueError ...
+            raise InputError(f"{path}: not a readable feedforward schedule ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from None

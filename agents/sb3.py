@@ -7,23 +7,71 @@ from pathlib import Path
 
 import numpy as np
 
+from cpvt_env.errors import InputError
+
 from .base import Controller
 from .residual import residual_command, with_feedforward
 
 
 class SB3Controller(Controller):
-    """Loads an SB3 ``.zip`` (SAC, TD3 or PPO, found from the file) and, when a
-    ``vecnormalize.pkl`` lies beside it, applies its observation normalisation.
-    When the training config beside it (``config.yaml``) has a ``residual``
-    section, the feedforward schedule beside it (``feedforward_schedule.npz``)
-    is added to the policy's scaled correction, as in training."""
+    """A trained SAC, TD3 or PPO policy as a controller.
+
+    By default only the safe form is read (``agents.safe_model``): ``STEM.policy.pt``
+    (weights, ``torch.load(weights_only=True)``), ``STEM.json`` (network settings) and
+    ``STEM.norm.npz`` (observation statistics), where ``path`` is ``STEM.zip``,
+    ``STEM.policy.pt`` or ``STEM``. An SB3 ``.zip`` and a ``vecnormalize.pkl`` are
+    pickles that can run code when loaded: they are read only with
+    ``trust_pickle=True`` (CLI ``--trust-pickle``), and only when no safe form exists.
+
+    When the training config (``config.yaml``, beside the model or, for
+    ``checkpoints/`` and ``eval/`` models, in the run directory above) has a
+    ``residual`` section, the feedforward schedule beside it
+    (``feedforward_schedule.npz``) is added to the policy's scaled correction, as
+    in training."""
 
     name = "sb3"
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, trust_pickle: bool = False):
+        from .safe_model import has_safe_form, load_policy, refuse_pickle, stem_of
+
         self.path = Path(path)
-        if not self.path.is_file():
+        stem = stem_of(self.path)
+        if has_safe_form(self.path):
+            self.model, self.settings, norm = load_policy(self.path)  # .model: the policy; .predict as SB3's
+            self.obs_rms = None
+            if norm is not None and norm["norm_obs"]:
+                self.obs_rms = _Stats(norm["obs_mean"], norm["obs_var"])
+                self.clip_obs, self.eps = float(norm["clip_obs"]), float(norm["epsilon"])
+        elif not self.path.is_file():
             raise FileNotFoundError(f"controller model not found: {self.path}")
+        elif not trust_pickle:
+            refuse_pickle(self.path)
+        else:
+            self._load_pickled(stem)
+        run_dir = self.path.parent
+        if not (run_dir / "config.yaml").is_file() and run_dir.name in ("checkpoints", "eval"):
+            run_dir = run_dir.parent
+        self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
+        cfg_path = run_dir / "config.yaml"
+        if cfg_path.is_file():  # the training run's env options (observation layout, actuator)
+            from cpvt_env.config import read_yaml_file
+
+            cfg = read_yaml_file(cfg_path)
+            if not isinstance(cfg, dict):
+                raise InputError(f"{cfg_path}: not a training config (a mapping)")
+            self.env_kwargs = dict(cfg.get("env_kwargs") or {})
+            if cfg.get("residual"):
+                from .feedforward import FeedforwardSchedule
+
+                sched = run_dir / "feedforward_schedule.npz"
+                if not sched.is_file():
+                    raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
+                self.schedule, self.scale = FeedforwardSchedule.load(sched), float(cfg["residual"]["scale"])
+
+    def _load_pickled(self, stem: Path) -> None:
+        """The SB3 zip and the ``vecnormalize.pkl`` beside it (trusted: this unpickles)."""
+        import pickle
+
         from stable_baselines3 import PPO, SAC, TD3
 
         last = None
@@ -34,29 +82,19 @@ class SB3Controller(Controller):
             except Exception as exc:  # noqa: BLE001 - try the next algorithm
                 last = exc
         else:
-            raise ValueError(f"{self.path}: not a SAC, TD3 or PPO model ({last})")
-        self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
-        cfg_path = self.path.with_name("config.yaml")
-        if cfg_path.is_file():  # the training run's env options (observation layout, actuator)
-            import yaml
-
-            cfg = yaml.safe_load(cfg_path.read_text())
-            self.env_kwargs = dict(cfg.get("env_kwargs") or {})
-            if cfg.get("residual"):
-                from .feedforward import FeedforwardSchedule
-
-                sched = self.path.with_name("feedforward_schedule.npz")
-                if not sched.is_file():
-                    raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
-                self.schedule, self.scale = FeedforwardSchedule.load(sched), float(cfg["residual"]["scale"])
+            raise InputError(f"{self.path}: not a SAC, TD3 or PPO model ({str(last).splitlines()[0][:200]})")
         self.obs_rms = None
-        norm = self.path.with_name("vecnormalize.pkl")
-        if norm.is_file():
-            import pickle
-
-            with open(norm, "rb") as fh:
-                vn = pickle.load(fh)
-            self.obs_rms, self.clip_obs, self.eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+        for norm in (self.path.with_name("vecnormalize.pkl"),
+                     self.path.with_name(self.path.name.replace("rl_model_", "rl_model_vecnormalize_")
+                                         .replace(".zip", ".pkl"))):
+            if norm.is_file() and norm != self.path:
+                try:
+                    with open(norm, "rb") as fh:
+                        vn = pickle.load(fh)
+                    self.obs_rms, self.clip_obs, self.eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+                except Exception as exc:  # noqa: BLE001 - a damaged or foreign pickle
+                    raise InputError(f"{norm}: not a readable VecNormalize file ({type(exc).__name__})") from None
+                break
 
     # per-episode draws and training-only settings, which an evaluation sets itself
     TRAINING_ONLY = ("speed_kmh", "final_metrics", "track_class", "catenary_perturbation", "position_error_m")
@@ -79,3 +117,10 @@ class SB3Controller(Controller):
         if self.schedule is not None:
             a = np.array([residual_command(u_ff, a[0], self.scale)[1]], np.float32)
         return a
+
+
+class _Stats:
+    """Observation statistics (mean, var) as ``VecNormalize.obs_rms`` holds them."""
+
+    def __init__(self, mean, var):
+        self.mean, self.var = mean, var

@@ -20,11 +20,12 @@ def _register_envs() -> None:
 
     # the namespaced ids, and the bare ids that the "cpvt_env:ActivePantograph-v0" form
     # (which imports the module, then makes the id after the colon) needs in subprocesses
-    for name, entry in (("ActivePantograph-v0", "cpvt_env.envs:ActivePantographEnv"),
-                        ("ActivePantographCPVT-v0", "cpvt_env.envs:ActivePantographCPVTEnv")):
+    for name, entry, vec in (
+            ("ActivePantograph-v0", "cpvt_env.envs:ActivePantographEnv", "cpvt_env.envs:make_vector_env"),
+            ("ActivePantographCPVT-v0", "cpvt_env.envs:ActivePantographCPVTEnv", "cpvt_env.envs:make_vector_env_cpvt")):
         for env_id in (f"cpvt_env/{name}", name):
             if env_id not in registry:
-                register(id=env_id, entry_point=entry)
+                register(id=env_id, entry_point=entry, vector_entry_point=vec)
 
 
 _register_envs()

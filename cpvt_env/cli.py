@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--element-length", type=_positive_float("--element-length"), default=None, help="max element length, m")
     v.add_argument("--out", default="runs/en50318", help="output directory (default runs/en50318)")
     v.add_argument("--json", action="store_true", help="print the JSON report to stdout")
+    v.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
 
     s = sub.add_parser("simulate", help="one passive catenary–pantograph run")
     s.add_argument("--catenary", default="en50318", help="config NAME (configs/catenary/NAME.yaml) or PATH")
@@ -72,21 +73,29 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--irregularity", default=None, help="CSV profile (x_m,z_m) instead of --track-class")
     s.add_argument("--seed", type=_int_in("--seed", 0, 2**63 - 1), default=0, help="seed of the irregularity")
     s.add_argument("--bridge", default=None, help="bridge config NAME or PATH, centred on the analysis section")
+    s.add_argument("--pantographs", type=_int_in("--pantographs", 1, 8), default=1,
+                   help="number of identical pantographs on the catenary (CP model; default 1)")
+    s.add_argument("--spacing-m", type=_positive_float("--spacing-m"), default=200.0,
+                   help="distance between neighbouring pantographs, m (default 200, with --pantographs >= 2)")
     s.add_argument("--out", default="runs/simulate", help="output directory (default runs/simulate)")
     s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
+    s.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     r = sub.add_parser("reproduce", help="the seed paper's Tables 7-10 beside ours")
     r.add_argument("table", choices=["table7", "table8", "table9", "table10"])
     r.add_argument("--speeds", type=_speed_list, default=None, help="subset of 200,250,300,325")
     r.add_argument("--pantograph", default="dsa380_seed", help="pantograph config (default dsa380_seed)")
     r.add_argument("--out", default="runs/reproduce", help="output directory")
     r.add_argument("--json", action="store_true", help="print the JSON to stdout")
+    r.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
 
     t = sub.add_parser("train", help="train an SB3 controller from a configs/train YAML")
     t.add_argument("--config", required=True, help="configs/train/<algo>_<env>.yaml (NAME or PATH)")
     t.add_argument("--timesteps", type=_int_in("--timesteps", 1, 10**10), default=None)
     t.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=0)
-    t.add_argument("--out", default="runs/train")
-    t.add_argument("--resume", default=None, help="directory of a previous run to continue from")
+    t.add_argument("--out", default=None, help="output directory (default runs/train, or the --resume directory)")
+    t.add_argument("--resume", default=None,
+                   help="run directory to continue from its latest complete checkpoint (to the total --timesteps)")
+    t.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
 
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
@@ -98,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=0)
     e.add_argument("--out", default="runs/evaluate")
     e.add_argument("--json", action="store_true")
+    e.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    e.add_argument("--trust-pickle", action="store_true",
+                   help="allow loading an SB3 .zip / vecnormalize.pkl without the safe form (pickles can run code)")
 
     i = sub.add_parser("irregularity", help="generate a random vertical track profile")
     i.add_argument("--class", dest="track_class", type=_int_in("--class", 1, 6), default=6,
@@ -107,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--seed", type=_int_in("--seed", 0, 2**63 - 1), default=0, help="seed of the generator")
     i.add_argument("--spectrum", choices=["fra", "german-low", "german-high"], default="fra")
     i.add_argument("--out", default="runs/irregularity", help="output directory")
+    i.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     return p
 
 
@@ -125,15 +138,15 @@ def _int_in(name: str, lo: int, hi: int):
 def _cmd_irregularity(args) -> int:
     import numpy as np
 
+    from .io import write_csv_array
     from .irregularity import band_variance, generate
     from .plotting import plot_irregularity
 
     rng = np.random.default_rng(args.seed)
     x, z = generate(args.length, args.dx, rng, args.spectrum, args.track_class)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     csv = out / "irregularity.csv"
-    np.savetxt(csv, np.column_stack([x, z]), delimiter=",", fmt="%.9g", header="x_m,z_m", comments="")
+    write_csv_array(csv, np.column_stack([x, z]), delimiter=",", fmt="%.9g", header="x_m,z_m", comments="")
     png = plot_irregularity(x, z, args.spectrum, args.track_class, out / "irregularity.png")
     target = math.sqrt(band_variance(args.spectrum, args.track_class))
     label = f"class {args.track_class}" if args.spectrum == "fra" else args.spectrum
@@ -160,7 +173,8 @@ def _cmd_reproduce(args) -> int:
 def _cmd_train(args) -> int:
     from train.train import train
 
-    path = train(args.config, args.timesteps, args.seed, args.out, args.resume, progress=_progress_wanted(args))
+    path = train(args.config, args.timesteps, args.seed, args.out, args.resume, progress=_progress_wanted(args),
+                 overwrite=args.overwrite)
     print(f"wrote {path}")
     return EXIT_OK
 
@@ -178,7 +192,7 @@ def _cmd_evaluate(args) -> int:
         raise InputError(f"--track-classes must be in 1..6, got {args.track_classes!r}")
     try:
         res, traces = evaluate(args.controller, args.env, [int(round(v)) for v in args.speeds], classes,
-                               args.episodes, args.seed)
+                               args.episodes, args.seed, trust_pickle=args.trust_pickle)
     except (FileNotFoundError, ValueError) as exc:
         raise InputError(str(exc)) from None
     except GymError as exc:  # unknown environment id
@@ -215,9 +229,12 @@ def _cmd_simulate(args) -> int:
         raise InputError(f"{', '.join(vt_only)} needs --vehicle (the CP model has no track)")
     if args.track_class is not None and args.irregularity is not None:
         raise InputError("give either --track-class or --irregularity, not both")
+    if args.vehicle is not None and args.pantographs != 1:
+        raise InputError("--pantographs: the coupled CPVT model (--vehicle) carries one pantograph")
     if args.vehicle is None:
         res = simulate(args.catenary, args.pantograph, args.speed, simulation=args.simulation, dt=args.dt,
-                       element_length=args.element_length, progress=_progress_wanted(args))
+                       element_length=args.element_length, pantographs=args.pantographs,
+                       spacing_m=args.spacing_m if args.pantographs > 1 else 0.0, progress=_progress_wanted(args))
     else:
         from .cpvt import simulate_cpvt
 
@@ -239,6 +256,10 @@ def _cmd_simulate(args) -> int:
             unit = k.rsplit("_", 1)[-1].replace("pct", "%")
             print(f"  {k:<20} {v:>10.2f} {unit}")
         print(f"  sigma/Fm = {res.indicators['sigma_over_mean']:.3f} (EN 50367 limit 0.3)")
+        for p in res.info.get("pantographs", [])[1:]:
+            pm = p["metrics"]
+            print(f"  trailing at {p['offset_m']:g} m: mean {pm['mean_N']:.2f} N, std {pm['std_N']:.2f} N, "
+                  f"min {pm['min_N']:.2f} N, max {pm['max_N']:.2f} N, loss {pm['loss_pct']:.2f} %")
         print("wrote " + ", ".join(str(p) for p in paths))
     return EXIT_OK
 
@@ -255,13 +276,31 @@ def main(argv: list[str] | None = None) -> int:
         try:
             commands = {"validate": _cmd_validate, "simulate": _cmd_simulate, "irregularity": _cmd_irregularity,
                         "reproduce": _cmd_reproduce, "evaluate": _cmd_evaluate, "train": _cmd_train}
-            code = commands[args.command](args)
+            lock = None
+            if args.command != "train":  # train checks its config first, then guards --out itself
+                from .io import prepare_out_dir
+
+                lock = prepare_out_dir(args.out, args.command, overwrite=args.overwrite)
+            try:
+                code = commands[args.command](args)
+                if lock is not None:
+                    lock.commit()
+            finally:
+                if lock is not None:
+                    lock.release()
         except SimulationError as exc:
             code = EXIT_NUMERIC
             print(f"error: simulation failed: {exc}", file=sys.stderr)
         except CpvtError as exc:
             code = EXIT_INPUT
             print(f"error: {exc}", file=sys.stderr)
+        except OSError as exc:  # a path the user gave: unreadable, unwritable, full disk, name too long
+            code = EXIT_INPUT
+            where = f" {exc.filename}" if exc.filename else ""
+            print(f"error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        except MemoryError:
+            code = EXIT_INPUT
+            print("error: out of memory (the model or run is too large for this machine)", file=sys.stderr)
         finally:
             for w in caught:
                 print(f"warning: {w.message}", file=sys.stderr)

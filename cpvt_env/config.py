@@ -311,6 +311,9 @@ TRAIN_SCHEMA = {
     "eval_freq": Int(ge=1),
     "eval_episodes": Int(ge=1),
     "checkpoint_freq": Int(ge=1),
+    # also store the replay buffer (SAC, TD3) with each checkpoint, so --resume continues with it
+    # (size: buffer_size x (2 x observation + action + 3) x 4 bytes; off by default for that reason)
+    "save_replay_buffer": Optional(Bool(), False),
     # residual policy over an ILC feedforward schedule fitted at these speeds before training
     "residual": Optional({
         "speeds_kmh": NumList(POS, min_len=1, increasing=True),
@@ -373,19 +376,47 @@ def _display(path: Path) -> str:
         return str(path)
 
 
-def load_config(kind: str, name_or_path: str | os.PathLike) -> dict:
-    """Load and validate one config of ``kind``; raises :class:`ConfigError`."""
-    path = resolve_path(kind, name_or_path)
-    shown = _display(path)
+def read_yaml_file(path: str | os.PathLike, shown: str | None = None):
+    """The data of one YAML file through the project's safe loader; one-line
+    ``ConfigError`` for an unreadable, non-UTF-8, binary or malformed file."""
+    path = Path(path)
+    shown = shown or _display(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.load(fh, Loader=_Loader)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{shown}: cannot read ({exc.strerror or exc})") from None
+    if b"\x00" in raw:
+        raise ConfigError(f"{shown}: binary file, not YAML text")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{shown}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})") from None
+    try:
+        return yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{shown}:{line} invalid YAML ({getattr(exc, 'problem', exc)})") from None
+
+
+def load_config(kind: str, name_or_path: str | os.PathLike) -> dict:
+    """Load and validate one config of ``kind``; raises :class:`ConfigError`."""
+    path = resolve_path(kind, name_or_path)
+    shown = _display(path)
+    data = read_yaml_file(path, shown)
     if data is None:
         raise ConfigError(f"{shown}: file is empty")
+    return validate_config(kind, data, shown)
+
+
+def validate_config(kind: str, data, shown: str) -> dict:
+    """The schema and cross-key rules of ``kind`` on a dict (from a file or the Python
+    API); ``shown`` names the origin in messages. Returns the checked copy."""
+    if kind not in SCHEMAS:
+        raise ConfigError(f"unknown config kind {kind!r}")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{shown}: a {kind} config must be a mapping, got {type(data).__name__}")
+    data = {k: v for k, v in data.items() if k != "_source"}
     cfg = check_section(data, SCHEMAS[kind], f"{shown}:")
     _check_semantics(kind, cfg, shown)
     cfg["_source"] = shown

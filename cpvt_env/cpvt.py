@@ -22,11 +22,9 @@ import math
 import time
 
 import numpy as np
-from numba import njit
-
-from .fpu import FTZ_DAZ, get_mxcsr, set_mxcsr
-from .kernel import BW, I_STATUS, advance_impl, workspace
-from .simulation import HISTORY_KEYS, Simulation, Stepper
+from .errors import InputError
+from .kernel import BW, Links
+from .simulation import Simulation, Stepper
 from .system import CoupledSystem, System
 from .track import Bridge, build_track
 from .vehicle import TC, WHEELSETS, ZC, build_vehicle
@@ -91,102 +89,47 @@ class VehicleTrackSystem(CoupledSystem):
         return self.data._replace(xn=x_nodes, zs=zs)
 
 
-@njit(cache=True)
-def advance_coupled(Dc, Sc, hc_t, hc_x, hc_lam, hc_y, hc_w, hc_rec, hc_sl, hc_it, off_c,
-                    Dv, Sv, hv_t, hv_x, hv_lam, hv_y, hv_w, hv_rec, hv_sl, hv_it, off_v,
-                    n_steps, k_base, c_base, lever, stage, f_act, feedback):
-    """Advance CP and VT together ``n_steps`` steps (see the module doc).
-
-    ``k_base, c_base``: the pantograph's bottom spring and damper; ``lever``: the
-    pantograph base position from the car centre (m); ``stage``: index of the
-    bottom stage; ``f_act`` (p,): extra forces on the pantograph (actuator);
-    ``feedback``: apply the pantograph's base force to the car body.
-    Returns the number of steps done (less when a status is set).
-    """
-    old = get_mxcsr()
-    set_mxcsr(old | FTZ_DAZ)
-    Wc = workspace(Dc, Sc)
-    Wv = workspace(Dv, Sv)
-    done = 0
-    for k in range(n_steps):
-        if advance_impl(Dv, Sv, Wv, 1, hv_t, hv_x, hv_lam, hv_y, hv_w, hv_rec, hv_sl, hv_it, off_v + k) != 1:
-            break
-        y_roof = Sv.up[ZC] + lever * Sv.up[TC]
-        v_roof = Sv.vp[ZC] + lever * Sv.vp[TC]
-        for i in range(Sc.fact.shape[0]):
-            Sc.fact[i] = f_act[i]
-        Sc.fact[stage] += k_base * y_roof + c_base * v_roof
-        if advance_impl(Dc, Sc, Wc, 1, hc_t, hc_x, hc_lam, hc_y, hc_w, hc_rec, hc_sl, hc_it, off_c + k) != 1:
-            break
-        if feedback:
-            f_roof = k_base * (Sc.up[stage] - y_roof) + c_base * (Sc.vp[stage] - v_roof)
-            Sv.fact[ZC] = f_roof
-            Sv.fact[TC] = f_roof * lever
-        done += 1
-    set_mxcsr(old)
-    return done
-
-
 class CPVTSimulation(Simulation):
-    """A catenary–pantograph run whose pantograph rides on the vehicle–track model."""
+    """A catenary–pantograph run whose pantograph rides on the vehicle–track model: one run
+    of two subsystems (VT stepped first, then CP), linked at the pantograph base.
+
+    The link is the pantograph's bottom spring and damper from the car roof
+    (``z_c + lever * theta_c``) to its bottom stage; with ``feedback`` its reaction
+    acts back on the car body (force and pitch moment)."""
 
     def __init__(self, cp_system: System, vt_system: VehicleTrackSystem, speed_kmh: float,
-                 start_m: float | None = None, feedback: bool = True):
-        super().__init__(cp_system, speed_kmh, start_m)
-        self.vt_system = vt_system
-        self.vt = Stepper(vt_system, self.speed_ms, self.x0, self.total_steps)
+                 start_m: float | None = None, feedback: bool = True, actuators=()):
+        if cp_system.n_pantographs != 1:
+            raise InputError("the coupled CPVT model carries one pantograph; several pantographs run on the CP model")
         pan = cp_system.panto
-        self._stage = pan.n_dof - 1
-        self._k_base = float(pan.config["stages"][-1]["stiffness_N_per_m"])
-        self._c_base = float(pan.config["stages"][-1]["damping_Ns_per_m"])
+        self.vt_system = vt_system
+        stage = pan.n_dof - 1
         self._lever = float(vt_system.vehicle_cfg["pantograph_position_m"])
-        self._feedback = bool(feedback)
-        self._f_act = np.zeros(pan.n_dof)
-        self._vt_data = vt_system.data
-        self._x_window = vt_system.track.x.copy()
+        links = Links(src=np.array([0]), dst=np.array([1]), src_dof=np.array([[ZC, TC]]),
+                      src_w=np.array([[1.0, self._lever]]), dst_dof=np.array([stage]),
+                      k=np.array([float(pan.config["stages"][-1]["stiffness_N_per_m"])]),
+                      c=np.array([float(pan.config["stages"][-1]["damping_Ns_per_m"])]),
+                      feedback=np.array([int(bool(feedback))]))
+        super().__init__(cp_system, speed_kmh, start_m, actuators, _upstream=[vt_system], _links=links)
+        # the window's node positions and profile are this run's own (shifted in place)
+        self.data[0] = vt_system.data._replace(xn=vt_system.data.xn.copy(), zs=vt_system.data.zs.copy())
+        self._run = None
+        self.vt = _SubsystemView(self, 0)
         if vt_system.window:
             bay = vt_system.track_cfg["support"]["spacing_m"]
             self._shift_steps = max(1, int(vt_system.shift_bays * bay / (self.speed_ms * cp_system.dt)))
             self._steps_to_shift = self._shift_steps
 
-    def set_actuator_force(self, force_N: float, stage: int = 0) -> None:
-        self._f_act[:] = 0.0
-        self._f_act[stage] = force_N
+    def _chunk_limit(self, n: int) -> int:
+        if not self.vt_system.window or not hasattr(self, "_steps_to_shift"):
+            return n
+        if self._steps_to_shift == 0 and n > 0:
+            self._shift_window()
+        return min(n, self._steps_to_shift)
 
-    def advance(self, n_steps: int) -> int:
-        if not hasattr(self, "vt"):  # during Simulation.__init__ (kernel warm-up)
-            return super().advance(n_steps)
-        n_steps = max(0, min(n_steps, self.total_steps - self.steps_done))
-        done = 0
-        while done < n_steps:
-            chunk = n_steps - done
-            if self.vt_system.window:
-                chunk = min(chunk, self._steps_to_shift)
-                if chunk == 0:
-                    self._shift_window()
-                    continue
-            d = self._advance_coupled(chunk)
-            done += d
-            if self.vt_system.window:
-                self._steps_to_shift -= d
-            if d < chunk:
-                break
-        return done
-
-    def _advance_coupled(self, n_steps: int) -> int:
-        hc, hv = self._h, self.vt._h
-        t0 = time.perf_counter()
-        done = advance_coupled(self.system.data, self.state, *(hc[k] for k in HISTORY_KEYS), self.steps_done,
-                               self._vt_data, self.vt.state, *(hv[k] for k in HISTORY_KEYS), self.vt.steps_done,
-                               n_steps, self._k_base, self._c_base, self._lever, self._stage, self._f_act,
-                               self._feedback)
-        self.wall_s += time.perf_counter() - t0
-        self.steps_done += done
-        self.vt.steps_done += done
-        for st in (self, self.vt):
-            if int(st.state.ist[I_STATUS]) != 0:
-                Stepper.advance(st, 0)  # raises the SimulationError for that status
-        return done
+    def _after_chunk(self, done: int) -> None:
+        if self.vt_system.window and hasattr(self, "_steps_to_shift"):
+            self._steps_to_shift -= done
 
     def _shift_window(self) -> None:
         """Move the track window forward by ``shift_bays`` sleeper bays (see VehicleTrackSystem)."""
@@ -195,7 +138,7 @@ class CPVTSimulation(Simulation):
         n_per = vts.track_cfg["support"]["elements_per_bay"]
         k_nodes = vts.shift_bays * n_per
         s = 4 * k_nodes
-        S = self.vt.state
+        S = self.states[0]
         n = S.u.shape[0]
         for arr in (S.u, S.v, S.a):
             arr[:-s] = arr[s:]
@@ -210,14 +153,33 @@ class CPVTSimulation(Simulation):
             arr[BW + fixed] = 0.0
         S.c_elem[:] -= k_nodes
         S.c_pelem[:] -= k_nodes
-        self._x_window = self._x_window + vts.shift_bays * vts.track_cfg["support"]["spacing_m"]
-        self._vt_data = vts.shifted_data(self._x_window)
+        D = self.data[0]
+        x_new = D.xn + vts.shift_bays * vts.track_cfg["support"]["spacing_m"]
+        np.copyto(D.xn, x_new)
+        np.copyto(D.zs, vts.shifted_data(x_new).zs)
         self._steps_to_shift = self._shift_steps
         self.wall_s += time.perf_counter() - t0
 
-    def result(self, section=None):
-        res = super().result(section)
-        h = self.vt.raw_histories()
+    def _arrays(self):
+        return super()._arrays() + [self.data[0].xn, self.data[0].zs]
+
+    def _copy_extra(self) -> None:
+        self.data[0] = self.data[0]._replace(xn=self.data[0].xn.copy(), zs=self.data[0].zs.copy())
+        self.vt = _SubsystemView(self, 0)
+
+    def snapshot(self) -> dict:
+        snap = super().snapshot()
+        snap["to_shift"] = getattr(self, "_steps_to_shift", None)
+        return snap
+
+    def restore(self, snap: dict) -> None:
+        super().restore(snap)
+        if snap.get("to_shift") is not None:
+            self._steps_to_shift = snap["to_shift"]
+
+    def result(self, section=None, pantograph: int = 0):
+        res = super().result(section, pantograph)
+        h = self.raw_histories(0)
         xa, xb = res.indicators["section_m"]
         sel = (h["x_m"] >= xa) & (h["x_m"] <= xb)
         veh = self.vt_system.vehicle
@@ -240,6 +202,24 @@ class CPVTSimulation(Simulation):
         res.config["vehicle"] = self.vt_system.vehicle_cfg
         res.config["track"] = self.vt_system.track_cfg
         return res
+
+
+class _SubsystemView:
+    """State and histories of one subsystem of a run (``run.vt``)."""
+
+    def __init__(self, run: Stepper, index: int):
+        self._run, self._i = run, index
+
+    @property
+    def state(self):
+        return self._run.states[self._i]
+
+    @property
+    def steps_done(self) -> int:
+        return self._run.steps_done
+
+    def raw_histories(self) -> dict:
+        return self._run.raw_histories(self._i)
 
 
 def bridges_from_config(cfg: dict, start_m: float) -> list[Bridge]:

@@ -6,7 +6,9 @@ appear, and on x86 each operation on one costs ~100 times a normal one (it
 doubled the cost of a step). The kernel therefore runs with the SSE
 flush-to-zero and denormals-are-zero bits set and restores the caller's MXCSR
 on exit. Values below ~2e-308 carry no physics; results stay deterministic.
-On other architectures the functions are no-ops.
+On other architectures, and with ``NUMBA_DISABLE_JIT=1`` (the kernel then runs
+as plain Python, to step through it or measure its coverage), the functions
+are no-ops.
 """
 
 from __future__ import annotations
@@ -14,11 +16,19 @@ from __future__ import annotations
 import platform
 
 import numpy as np
-from numba import njit, types
+from numba import config, njit, types
 
 FTZ_DAZ = np.uint32(0x8040)
 
-if platform.machine().lower() in ("x86_64", "amd64"):
+if config.DISABLE_JIT:  # intrinsics cannot run in the interpreter
+
+    def get_mxcsr():
+        return np.uint32(0)
+
+    def set_mxcsr(val):
+        return None
+
+elif platform.machine().lower() in ("x86_64", "amd64"):
     from llvmlite import ir
     from numba.core import cgutils
     from numba.extending import intrinsic

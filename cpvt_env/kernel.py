@@ -1,31 +1,46 @@
-"""The compiled hot loop: generalized-alpha steps of a two-beam structure
-(catenary: contact + messenger wire; track: rail + bridge deck) coupled to a
-lumped body (pantograph; vehicle) through moving unilateral contacts, with
-tension-only bars (droppers) between the beams.
+"""The compiled engine: generalized-alpha steps of two-beam structures
+(catenary: contact + messenger wire; track: rail + bridge deck), each coupled
+to a lumped body (pantographs; vehicle) through moving unilateral contacts,
+with tension-only bars (droppers) between the beams. One driver,
+:func:`advance_runs`, advances every kind of run: a run is a tuple of such
+subsystems, the links between their bodies (car roof -> pantograph base) and
+the actuators that act on body DOFs; a batch is a list of runs, advanced in one
+call (in parallel over the runs with :func:`advance_runs_parallel`).
 
-Per step (``n`` beam DOFs, ``p`` body DOFs, ``n_c`` contacts):
+Per step of one subsystem (``n`` beam DOFs, ``p`` body DOFs, ``n_c`` contacts):
 
-1. right-hand side from two symmetric banded mat-vecs (Rayleigh damping lets
-   ``C`` be folded into ``M`` and ``K``) plus the ``alpha_f``-weighted
-   nonlinear forces of the previous step;
+1. contact geometry (:func:`_contact_geometry`) and right-hand side from two
+   symmetric banded mat-vecs (:func:`_rhs`; Rayleigh damping lets ``C`` be
+   folded into ``M`` and ``K``) plus the ``alpha_f``-weighted nonlinear forces
+   of the previous step;
 2. one banded LDL^T solve for the *base* accelerations (contact and bar
-   corrections of this step left out), and a ``p x p`` product for the body;
+   corrections of this step left out) and a ``p x p`` product for the body
+   (:func:`_base_solve`);
 3. the nonlinear forces of this step (contact forces ``lam_c``, tension
    corrections ``c_j`` of slack bars) from a small linear system whose
-   coefficients are entries of the inverse effective matrix. Its columns decay
-   within a few metres, so they are stored once, truncated where they fall below
-   ``1e-14`` of their peak; the active set (each contact on/off, each bar
-   slack/taut) is iterated until it no longer changes;
+   coefficients are entries of the inverse effective matrix
+   (:func:`_active_set`). Its columns decay within a few metres, so they are
+   stored once, truncated where they fall below ``1e-14`` of their peak; the
+   active set (each contact on/off, each bar slack/taut) is iterated until it no
+   longer changes;
 4. the corrections are added inside those windows and the Newmark updates close
-   the step.
+   the step (:func:`_update`); :func:`_record` writes the history row.
 
 Contact ``c`` joins body DOF ``c_dof[c]`` to beam 1 at ``x = x0 + v t + c_off[c]``;
 its penetration is ``c_sign[c] * (y - zs(x) - w(x))`` (``+1``: the body pushes the
 beam up, a pantograph; ``-1``: it pushes down, a wheel), ``zs`` being the beam's
 surface profile (static contact-wire height; rail irregularity).
 
-All state lives in the arrays of :class:`KernelState` so many simulations can
-share one :class:`KernelData`.
+Per physics step of a run, for each subsystem ``s`` in order: its body force is
+``fext`` (set by the caller) + the actuator forces on it (command through a
+delay line, then a first-order lag) + the link forces on it (spring-damper from
+a point of an earlier subsystem's body, already advanced this step) + the link
+reactions on it (from later subsystems, of the previous step); then it steps.
+
+All state lives in arrays (:class:`KernelState`, :class:`Histories`,
+:class:`Actuators`), so many runs can share one :class:`KernelData`; every
+index the kernel uses is checked in Python before a run is built
+(:func:`check_run`).
 """
 
 from __future__ import annotations
@@ -33,7 +48,7 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .fpu import FTZ_DAZ, get_mxcsr, set_mxcsr
 
@@ -73,14 +88,62 @@ KernelState = namedtuple(
         "c_prev",  # (n_drop,) bar tension corrections of the previous step, N
         "slack",  # (n_drop,) int8: bar slack flags
         "fconst",  # (p,) constant body forces (uplift + aero; static wheel loads), N
-        "fact", "fact_prev",  # (p,) external force now / at the previous step, N
+        "fext",  # (p,) external body forces set by the caller, held until changed, N
+        "fcoup",  # (p,) link reactions from later subsystems (previous step), N
+        "fact", "fact_prev",  # (p,) total external force now / at the previous step, N
         "r", "x1", "x2", "anew", "apnew",  # scratch: r (n,), x1, x2 (n+2 BW,) predictor terms, anew (n+BW,), apnew (p,)
+    ],
+)
+
+# the history arrays of one subsystem of a run; row k = step k of the run
+Histories = namedtuple(
+    "Histories",
+    [
+        "t",  # (m,) time, s
+        "x",  # (m,) reference position x0 + v t, m
+        "lam",  # (m, n_c) contact forces, N
+        "y",  # (m, p) body displacements, m
+        "w",  # (m, n_c) beam surface height at each contact (zs + w), m
+        "rec",  # (m, n_rec) recorded beam DOFs, m
+        "slack",  # (m,) int: slack bars
+        "iters",  # (m,) int: active-set iterations
+    ],
+)
+
+# the actuators of a run: command -> transport delay (ring buffer) -> first-order lag -> body DOF
+Actuators = namedtuple(
+    "Actuators",
+    [
+        "sys",  # (n_a,) int: subsystem of the run the actuator acts on
+        "dof",  # (n_a,) int: body DOF it acts on
+        "nd",  # (n_a,) int: delay in physics steps (0: none)
+        "buf",  # (n_a, max(nd, 1)) delay lines, N
+        "pos",  # (n_a,) int: read/write index of each delay line
+        "lag_a",  # (n_a,) 1 - exp(-dt / lag) (1: no lag)
+        "cmd",  # (n_a,) command, N (held until changed)
+        "f",  # (n_a,) actuator force now, N
+        "hist",  # (m, n_a) actuator force per step, N
+    ],
+)
+
+# spring-damper links from a point of body ``src`` (a weighted sum of two DOFs) to DOF ``dst_dof``
+# of body ``dst`` (src < dst: the source is advanced first each step)
+Links = namedtuple(
+    "Links",
+    [
+        "src", "dst",  # (n_l,) int: subsystems
+        "src_dof",  # (n_l, 2) int: source DOFs
+        "src_w",  # (n_l, 2) their weights (point = w0 q[d0] + w1 q[d1])
+        "dst_dof",  # (n_l,) int
+        "k", "c",  # (n_l,) N/m, N s/m
+        "feedback",  # (n_l,) int: 1 = the reaction acts back on the source
     ],
 )
 
 F_T, F_X0, F_SPEED = 0, 1, 2
 I_STEP, I_ITERS, I_LOSS, I_MAXIT, I_STATUS, I_NSLACK = 0, 3, 4, 5, 6, 7
 STATUS_OK, STATUS_NONFINITE, STATUS_NOCONV, STATUS_OFF_END = 0, 1, 2, 3
+C_NSTEPS, C_HOFF, C_DONE = 0, 1, 2  # columns of the per-run control array of advance_runs
 
 BW = 5  # half bandwidth the kernel is compiled for (interleaved 2-beam layout); smaller bands are zero-padded
 MAX_ACTIVE_SET_ITERS = 50
@@ -128,18 +191,8 @@ def _inv_entry(D, d_row, d_col):
 
 
 @njit(cache=True)
-def advance(D, S, n_steps, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off):
-    """Run :func:`_advance` with flush-to-zero on (see :mod:`cpvt_env.fpu`)."""
-    old = get_mxcsr()
-    set_mxcsr(old | FTZ_DAZ)
-    done = _advance(D, S, n_steps, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off)
-    set_mxcsr(old)
-    return done
-
-
-@njit(cache=True)
 def workspace(D, S):
-    """Scratch arrays of one simulation's step (allocated once per call of the driver)."""
+    """Scratch arrays of one subsystem's step (allocated once per driver call)."""
     p = S.up.shape[0]
     n_drop = D.d_lo.shape[0]
     n_c = D.c_dof.shape[0]
@@ -165,361 +218,488 @@ def workspace(D, S):
     return (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp)
 
 
-@njit(cache=True)
-def _advance(D, S, n_steps, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off):
-    return advance_impl(D, S, workspace(D, S), n_steps, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off)
-
-
+# ---------------------------------------------------------------------------
+# one step of one subsystem, in named parts
+# ---------------------------------------------------------------------------
 @njit(cache=True, fastmath={"contract"})  # FMA contraction only: no reassociation
-def advance_impl(D, S, W, n_steps, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off):
-    """Advance ``n_steps`` steps; record step ``k`` at row ``h_off + k`` of the histories.
+def _contact_geometry(D, S, W, xref):
+    """Element, Hermite weights, DOFs and surface height of every contact at ``xref``.
+    Returns False when a contact is off the structure."""
+    Nc, dofs, zsx = W[0], W[1], W[3]
+    n_node = D.xn.shape[0]
+    for c in range(D.c_dof.shape[0]):
+        xc = xref + D.c_off[c]
+        if xc > D.xn[n_node - 1] or xc < D.xn[0]:
+            return False
+        e = S.c_elem[c]
+        while e < n_node - 2 and xc > D.xn[e + 1]:
+            e += 1
+        S.c_elem[c] = e
+        h = D.xn[e + 1] - D.xn[e]
+        xi = (xc - D.xn[e]) / h
+        xi2 = xi * xi
+        xi3 = xi2 * xi
+        Nc[c, 0] = 1.0 - 3.0 * xi2 + 2.0 * xi3
+        Nc[c, 1] = h * (xi - 2.0 * xi2 + xi3)
+        Nc[c, 2] = 3.0 * xi2 - 2.0 * xi3
+        Nc[c, 3] = h * (xi3 - xi2)
+        dofs[c, 0] = 4 * e
+        dofs[c, 1] = 4 * e + 1
+        dofs[c, 2] = 4 * e + 4
+        dofs[c, 3] = 4 * e + 5
+        zsx[c] = (Nc[c, 0] * D.zs[e, 0] + Nc[c, 1] * D.zs[e, 1]
+                  + Nc[c, 2] * D.zs[e + 1, 0] + Nc[c, 3] * D.zs[e + 1, 1])
+    return True
 
-    Histories: ``h_t, h_x`` (m,) time s and reference position m; ``h_lam, h_w``
-    (m, n_c) contact forces N and beam surface height at each contact m
-    (``zs + w``); ``h_y`` (m, p) body displacements; ``h_rec`` (m, n_rec)
-    recorded beam DOFs; ``h_slack, h_iter`` (m,) int slack-bar count and
-    active-set iterations. Returns the number of steps done (less than
-    ``n_steps`` only when ``S.ist[I_STATUS]`` is set). ``W``: :func:`workspace`;
-    in ``act`` a value ``-1 - c`` stands for contact ``c`` and ``j >= 0`` for bar ``j``.
-    """
-    dt = D.coef[0]
-    am = D.coef[1]
+
+@njit(cache=True, fastmath={"contract"})
+def _rhs(D, S):
+    """r = -(M x1 + K x2) in one pass over the rows, plus the previous step's nonlinear forces.
+
+    (x1, x2 are part of the state: set by the previous step's update loop, or by
+    System.new_state for a fresh state, so results do not depend on how a run is chunked.)"""
     af = D.coef[2]
-    gm = D.coef[3]
-    bt = D.coef[4]
-    cM = D.coef[5]
-    cK = D.coef[6]
+    x1, x2, r = S.x1, S.x2, S.r
+    MU0, KU0 = D.MU[0], D.KU[0]
+    for i in range(S.u.shape[0]):
+        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
+        for d in range(1, BW + 1):
+            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
+                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
+        r[i] = -acc
+    for c in range(D.c_dof.shape[0]):
+        lp = S.c_lam[c]
+        if lp != 0.0:
+            pe = S.c_pelem[c]
+            w = af * D.c_sign[c] * lp
+            r[4 * pe] += w * S.c_N[c, 0]
+            r[4 * pe + 1] += w * S.c_N[c, 1]
+            r[4 * pe + 4] += w * S.c_N[c, 2]
+            r[4 * pe + 5] += w * S.c_N[c, 3]
+    for j in range(D.d_lo.shape[0]):
+        if S.slack[j] != 0:
+            r[D.d_lo[j]] += af * S.c_prev[j]
+            r[D.d_up[j]] -= af * S.c_prev[j]
+
+
+@njit(cache=True, fastmath={"contract"})
+def _base_solve(D, S, W):
+    """Base accelerations: L D L^T anew = r (five trailing values kept in registers), and the body's."""
+    dt, am, af, gm, bt = D.coef[0], D.coef[1], D.coef[2], D.coef[3], D.coef[4]
+    c1 = (1.0 - af) * dt * (1.0 - gm)
+    c2 = dt * dt * (0.5 - bt)
     n = S.u.shape[0]
     p = S.up.shape[0]
-    n_node = D.xn.shape[0]
-    n_drop = D.d_lo.shape[0]
-    n_c = D.c_dof.shape[0]
-    Lw = D.Zc.shape[2]
-    Lwd = D.Zd.shape[1]
-    u, v, a = S.u, S.v, S.a
-    up, vp, ap = S.up, S.vp, S.ap
-    r, x1, x2, anew, apnew = S.r, S.x1, S.x2, S.anew, S.apnew
+    r, anew, apnew = S.r, S.anew, S.apnew
+    vp, up, ap = S.vp, S.up, S.ap
+    rp, vtp, utp = W[15], W[16], W[17]
     L1, L2, L3, L4, L5 = D.Lrow[1], D.Lrow[2], D.Lrow[3], D.Lrow[4], D.Lrow[5]
     C1, C2, C3, C4, C5 = D.Lcol[1], D.Lcol[2], D.Lcol[3], D.Lcol[4], D.Lcol[5]
     Dinv = D.Dinv
-    MU0, KU0 = D.MU[0], D.KU[0]
+    y1 = y2 = y3 = y4 = y5 = 0.0
+    for i in range(n):
+        sacc = r[i] - L5[i] * y5 - L4[i] * y4 - L3[i] * y3 - L2[i] * y2
+        sacc -= L1[i] * y1
+        anew[i] = sacc
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
+    y1 = y2 = y3 = y4 = y5 = 0.0
+    for i in range(n - 1, -1, -1):
+        sacc = anew[i] * Dinv[i] - C5[i] * y5 - C4[i] * y4 - C3[i] * y3 - C2[i] * y2
+        sacc -= C1[i] * y1
+        anew[i] = sacc
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
+    for i in range(p):
+        vtp[i] = vp[i] + c1 * ap[i]
+        utp[i] = up[i] + (1.0 - af) * (dt * vp[i] + c2 * ap[i])
+    for i in range(p):
+        sacc = (S.fconst[i] + (1.0 - af) * S.fact[i] + af * S.fact_prev[i])
+        for j in range(p):
+            sacc -= am * D.Mp[i, j] * ap[j] + D.Cp[i, j] * vtp[j] + D.Kp[i, j] * utp[j]
+        rp[i] = sacc
+    for c in range(D.c_dof.shape[0]):
+        rp[D.c_dof[c]] -= af * D.c_sign[c] * S.c_lam[c]
+    for i in range(p):
+        sacc = 0.0
+        for j in range(p):
+            sacc += D.Apinv[i, j] * rp[j]
+        apnew[i] = sacc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _active_set(D, S, W):
+    """Contact forces and slack-bar corrections of this step (into W's ``lam``, ``cnew``,
+    ``slack_new``). Returns the iterations, or -1 when the active set did not settle.
+    In ``act`` a value ``-1 - c`` stands for contact ``c`` and ``j >= 0`` for bar ``j``."""
+    (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp) = W
+    dt, af, bt = D.coef[0], D.coef[2], D.coef[4]
     s_fac = (1.0 - af) * bt * dt * dt
+    c2 = dt * dt * (0.5 - bt)
+    bdt2 = bt * dt * dt
+    u, v, a, anew = S.u, S.v, S.a, S.anew
+    up, vp, ap, apnew = S.up, S.vp, S.ap, S.apnew
+    n_c = D.c_dof.shape[0]
+    n_drop = D.d_lo.shape[0]
+    for c in range(n_c):
+        dc = D.c_dof[c]
+        y = up[dc] + dt * vp[dc] + c2 * ap[dc] + bdt2 * apnew[dc]
+        wc = 0.0
+        for q in range(4):
+            dq = dofs[c, q]
+            wc += Nc[c, q] * (u[dq] + dt * v[dq] + c2 * a[dq] + bdt2 * anew[dq])
+        p0[c] = D.c_sign[c] * (y - zsx[c] - wc)
+        on[c] = p0[c] > 0.0
+    for c in range(n_c):
+        for c2_ in range(n_c):
+            f = D.Apinv[D.c_dof[c], D.c_dof[c2_]]
+            for q1 in range(4):
+                for q2 in range(4):
+                    f += Nc[c, q1] * Nc[c2_, q2] * _inv_entry(D, dofs[c, q1], dofs[c2_, q2])
+            Fcc[c, c2_] = D.c_sign[c] * D.c_sign[c2_] * f
+    for j in range(n_drop):
+        lo = D.d_lo[j]
+        hi = D.d_up[j]
+        e0[j] = (u[hi] + dt * v[hi] + c2 * a[hi] + bdt2 * anew[hi]) - (u[lo] + dt * v[lo] + c2 * a[lo] + bdt2 * anew[lo])
+        for c in range(n_c):
+            hsum = 0.0
+            for q in range(4):
+                hsum += Nc[c, q] * _window_value(D.Zd_start[j], D.Zd[j], dofs[c, q])
+            H[c, j] = hsum
+    for j in range(n_drop):
+        slack_new[j] = 1 if (S.slack[j] != 0 or D.d_delta0[j] + e0[j] < 0.0) else 0
+    iters = 0
+    while iters < MAX_ACTIVE_SET_ITERS:
+        iters += 1
+        m = 0
+        for c in range(n_c):
+            if on[c]:
+                act[m] = -1 - c
+                m += 1
+        for j in range(n_drop):
+            if slack_new[j] != 0:
+                act[m] = j
+                m += 1
+        for i1 in range(m):
+            bi = act[i1]
+            for i2 in range(m):
+                bj = act[i2]
+                if bi < 0:
+                    ci = -1 - bi
+                    if bj < 0:
+                        cj = -1 - bj
+                        Amat[i1, i2] = (1.0 if ci == cj else 0.0) + D.c_k[ci] * s_fac * Fcc[ci, cj]
+                    else:
+                        Amat[i1, i2] = -D.c_k[ci] * s_fac * D.c_sign[ci] * H[ci, bj]
+                else:
+                    dk = D.d_dk[bi]
+                    if bj < 0:
+                        cj = -1 - bj
+                        Amat[i1, i2] = dk * s_fac * D.c_sign[cj] * H[cj, bi]
+                    else:
+                        g = (_window_value(D.Zd_start[bj], D.Zd[bj], D.d_up[bi])
+                             - _window_value(D.Zd_start[bj], D.Zd[bj], D.d_lo[bi]))
+                        Amat[i1, i2] = (1.0 if bi == bj else 0.0) - dk * s_fac * g
+            if bi < 0:
+                bvec[i1] = D.c_k[-1 - bi] * p0[-1 - bi]
+            else:
+                bvec[i1] = -D.d_dk[bi] * (D.d_delta0[bi] + e0[bi])
+        for i1 in range(m):
+            qsol[i1] = bvec[i1]
+        _solve_small(Amat, qsol, m)
+        for c in range(n_c):
+            lam[c] = 0.0
+        for j in range(n_drop):
+            cnew[j] = 0.0
+        for i1 in range(m):
+            if act[i1] < 0:
+                lam[-1 - act[i1]] = qsol[i1]
+            else:
+                cnew[act[i1]] = qsol[i1]
+        # check the active set against the corrected state
+        changed = False
+        for c in range(n_c):
+            pc = p0[c]
+            for c2_ in range(n_c):
+                pc -= s_fac * Fcc[c, c2_] * lam[c2_]
+            for i1 in range(m):
+                if act[i1] >= 0:
+                    pc += s_fac * D.c_sign[c] * H[c, act[i1]] * cnew[act[i1]]
+            if (pc > 0.0) != on[c]:
+                changed = True
+                on[c] = pc > 0.0
+        for j in range(n_drop):
+            ej = e0[j]
+            for c in range(n_c):
+                ej += s_fac * D.c_sign[c] * lam[c] * H[c, j]
+            for i1 in range(m):
+                bk = act[i1]
+                if bk >= 0:
+                    g = _window_value(D.Zd_start[bk], D.Zd[bk], D.d_up[j]) - _window_value(D.Zd_start[bk], D.Zd[bk], D.d_lo[j])
+                    ej -= s_fac * cnew[bk] * g
+            sl = 1 if D.d_delta0[j] + ej < 0.0 else 0
+            if sl != slack_new[j]:
+                changed = True
+            slack_new[j] = sl
+        if not changed:
+            for c in range(n_c):
+                if not on[c]:
+                    lam[c] = 0.0
+            return iters
+    return -1
+
+
+@njit(cache=True, fastmath={"contract"})
+def _update(D, S, W, t1, iters):
+    """Corrections inside the windows, Newmark updates, state bookkeeping. Returns the slack-bar count."""
+    Nc, lam, cnew, slack_new = W[0], W[6], W[13], W[14]
+    dt, am, af, gm, bt, cM, cK = D.coef[0], D.coef[1], D.coef[2], D.coef[3], D.coef[4], D.coef[5], D.coef[6]
     c1 = (1.0 - af) * dt * (1.0 - gm)
     c2 = dt * dt * (0.5 - bt)
     bdt2 = bt * dt * dt
+    u, v, a, anew = S.u, S.v, S.a, S.anew
+    up, vp, ap, apnew = S.up, S.vp, S.ap, S.apnew
+    x1, x2 = S.x1, S.x2
+    n = u.shape[0]
+    p = up.shape[0]
+    n_c = D.c_dof.shape[0]
+    Lw = D.Zc.shape[2]
+    Lwd = D.Zd.shape[1]
+    any_lost = False
+    for c in range(n_c):
+        if lam[c] == 0.0:
+            any_lost = True
+            continue
+        fl = (1.0 - af) * D.c_sign[c] * lam[c]
+        e = S.c_elem[c]
+        for q in range(4):
+            node = e + (q // 2)
+            col = q % 2
+            st = D.Zc_start[node]
+            w = fl * Nc[c, q]
+            for kk in range(Lw):
+                anew[st + kk] += w * D.Zc[node, col, kk]
+        for i in range(p):
+            apnew[i] -= fl * D.Apinv[i, D.c_dof[c]]
+    nsl = 0
+    for j in range(D.d_lo.shape[0]):
+        if slack_new[j] != 0:
+            nsl += 1
+            fcj = (1.0 - af) * cnew[j]
+            st = D.Zd_start[j]
+            for kk in range(Lwd):
+                anew[st + kk] -= fcj * D.Zd[j, kk]
+        S.slack[j] = slack_new[j]
+        S.c_prev[j] = cnew[j] if slack_new[j] != 0 else 0.0
+    for i in range(n):  # Newmark update, fused with the next step's predictor terms
+        ui = u[i] + dt * v[i] + c2 * a[i] + bdt2 * anew[i]
+        vi = v[i] + dt * ((1.0 - gm) * a[i] + gm * anew[i])
+        ai = anew[i]
+        u[i] = ui
+        v[i] = vi
+        a[i] = ai
+        vt = vi + c1 * ai
+        x1[BW + i] = am * ai + cM * vt
+        x2[BW + i] = ui + (1.0 - af) * (dt * vi + c2 * ai) + cK * vt
+    for i in range(p):
+        up[i] += dt * vp[i] + c2 * ap[i] + bdt2 * apnew[i]
+        vp[i] += dt * ((1.0 - gm) * ap[i] + gm * apnew[i])
+        ap[i] = apnew[i]
+        S.fact_prev[i] = S.fact[i]
+    S.fs[F_T] = t1
+    for c in range(n_c):
+        S.c_lam[c] = lam[c]
+        S.c_pelem[c] = S.c_elem[c]
+        for q in range(4):
+            S.c_N[c, q] = Nc[c, q]
+    S.ist[I_STEP] += 1
+    S.ist[I_ITERS] += iters
+    if iters > S.ist[I_MAXIT]:
+        S.ist[I_MAXIT] = iters
+    if any_lost:
+        S.ist[I_LOSS] += 1
+    S.ist[I_NSLACK] = nsl
+    return nsl
 
-    (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp) = W
+
+@njit(cache=True, fastmath={"contract"})
+def _record(D, S, W, H, row, xref, nsl, iters):
+    """Write history row ``row``. Returns False on a blow-up (non-finite or > BLOWUP_M)."""
+    Nc, dofs, zsx, lam = W[0], W[1], W[3], W[6]
+    u, up = S.u, S.up
+    H.t[row] = S.fs[F_T]
+    H.x[row] = xref
+    ok = True
+    for c in range(D.c_dof.shape[0]):
+        w_at = 0.0
+        for q in range(4):
+            w_at += Nc[c, q] * u[dofs[c, q]]
+        H.lam[row, c] = lam[c]
+        H.w[row, c] = w_at + zsx[c]
+        if not (np.isfinite(lam[c]) and abs(w_at) < BLOWUP_M):
+            ok = False
+    for i in range(up.shape[0]):
+        H.y[row, i] = up[i]
+        if not abs(up[i]) < BLOWUP_M:
+            ok = False
+    for i in range(D.rec_dofs.shape[0]):
+        H.rec[row, i] = u[D.rec_dofs[i]]
+    H.slack[row] = nsl
+    H.iters[row] = iters
+    return ok
+
+
+@njit(cache=True)
+def step_subsystem(D, S, W, H, row):
+    """One generalized-alpha step of one subsystem (its ``S.fact`` already set); history row ``row``.
+    Returns True when the step is done; otherwise ``S.ist[I_STATUS]`` says why not."""
+    t1 = S.fs[F_T] + D.coef[0]
+    xref = S.fs[F_X0] + S.fs[F_SPEED] * t1
+    if not _contact_geometry(D, S, W, xref):
+        S.ist[I_STATUS] = STATUS_OFF_END
+        return False
+    _rhs(D, S)
+    _base_solve(D, S, W)
+    iters = _active_set(D, S, W)
+    if iters < 0:
+        S.ist[I_STATUS] = STATUS_NOCONV
+        return False
+    nsl = _update(D, S, W, t1, iters)
+    if not _record(D, S, W, H, row, xref, nsl, iters):
+        S.ist[I_STATUS] = STATUS_NONFINITE
+        return False  # the step is recorded (the blown-up row is kept for the report)
+    return True
+
+
+# ---------------------------------------------------------------------------
+# the run: subsystems, links, actuators
+# ---------------------------------------------------------------------------
+@njit(cache=True)
+def _body_forces(s, Ds, Ss, A, L):
+    """``fact`` of subsystem ``s`` for the coming step: fext, then actuators, then links, then reactions."""
+    S = Ss[s]
+    for i in range(S.fact.shape[0]):
+        S.fact[i] = S.fext[i]
+    for q in range(A.dof.shape[0]):
+        if A.sys[q] == s:
+            nd = A.nd[q]
+            if nd > 0:
+                delayed = A.buf[q, A.pos[q]]
+                A.buf[q, A.pos[q]] = A.cmd[q]
+                A.pos[q] = (A.pos[q] + 1) % nd
+            else:
+                delayed = A.cmd[q]
+            A.f[q] += A.lag_a[q] * (delayed - A.f[q])
+            S.fact[A.dof[q]] += A.f[q]
+    for l in range(L.src.shape[0]):
+        if L.dst[l] == s:
+            Src = Ss[L.src[l]]
+            y = L.src_w[l, 0] * Src.up[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.up[L.src_dof[l, 1]]
+            yd = L.src_w[l, 0] * Src.vp[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.vp[L.src_dof[l, 1]]
+            S.fact[L.dst_dof[l]] += L.k[l] * y + L.c[l] * yd
+    for i in range(S.fact.shape[0]):
+        if S.fcoup[i] != 0.0:
+            S.fact[i] += S.fcoup[i]
+
+
+@njit(cache=True)
+def _link_reactions(s, Ss, L):
+    """After subsystem ``s`` stepped: the reactions of its feedback links on their sources."""
+    for l in range(L.src.shape[0]):
+        if L.dst[l] == s and L.feedback[l] != 0:
+            Src = Ss[L.src[l]]
+            Dst = Ss[s]
+            y = L.src_w[l, 0] * Src.up[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.up[L.src_dof[l, 1]]
+            yd = L.src_w[l, 0] * Src.vp[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.vp[L.src_dof[l, 1]]
+            f = L.k[l] * (Dst.up[L.dst_dof[l]] - y) + L.c[l] * (Dst.vp[L.dst_dof[l]] - yd)
+            Src.fcoup[L.src_dof[l, 0]] = L.src_w[l, 0] * f
+            Src.fcoup[L.src_dof[l, 1]] = L.src_w[l, 1] * f
+
+
+@njit(cache=True)
+def advance_run(Ds, Ss, Hs, A, L, n_steps, h_off):
+    """Advance one run ``n_steps`` physics steps, recording step ``k`` at row ``h_off + k``.
+
+    ``Ds, Ss, Hs``: tuples (one entry per subsystem, in stepping order) of
+    :class:`KernelData`, :class:`KernelState`, :class:`Histories`; ``A``:
+    :class:`Actuators`; ``L``: :class:`Links`. Returns the steps done (fewer only
+    when a subsystem's ``ist[I_STATUS]`` is set)."""
+    n_sys = len(Ds)
+    Ws = [workspace(Ds[s], Ss[s]) for s in range(n_sys)]
     for k in range(n_steps):
-        t1 = S.fs[F_T] + dt
-        xref = S.fs[F_X0] + S.fs[F_SPEED] * t1
-        for c in range(n_c):
-            xc = xref + D.c_off[c]
-            if xc > D.xn[n_node - 1] or xc < D.xn[0]:
-                S.ist[I_STATUS] = STATUS_OFF_END
-                return k
-            e = S.c_elem[c]
-            while e < n_node - 2 and xc > D.xn[e + 1]:
-                e += 1
-            S.c_elem[c] = e
-            h = D.xn[e + 1] - D.xn[e]
-            xi = (xc - D.xn[e]) / h
-            xi2 = xi * xi
-            xi3 = xi2 * xi
-            Nc[c, 0] = 1.0 - 3.0 * xi2 + 2.0 * xi3
-            Nc[c, 1] = h * (xi - 2.0 * xi2 + xi3)
-            Nc[c, 2] = 3.0 * xi2 - 2.0 * xi3
-            Nc[c, 3] = h * (xi3 - xi2)
-            dofs[c, 0] = 4 * e
-            dofs[c, 1] = 4 * e + 1
-            dofs[c, 2] = 4 * e + 4
-            dofs[c, 3] = 4 * e + 5
-            zsx[c] = (Nc[c, 0] * D.zs[e, 0] + Nc[c, 1] * D.zs[e, 1]
-                      + Nc[c, 2] * D.zs[e + 1, 0] + Nc[c, 3] * D.zs[e + 1, 1])
-
-        # ---- 1. right-hand side: r = -(M x1 + K x2), one pass over the rows ----
-        # (x1, x2 are part of the state: set by the previous step's update loop, or by
-        #  System.new_state for a fresh state, so results do not depend on how a run is chunked)
-        for i in range(n):
-            acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
-            for d in range(1, BW + 1):
-                acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
-                        + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
-            r[i] = -acc
-        for c in range(n_c):
-            lp = S.c_lam[c]
-            if lp != 0.0:
-                pe = S.c_pelem[c]
-                w = af * D.c_sign[c] * lp
-                r[4 * pe] += w * S.c_N[c, 0]
-                r[4 * pe + 1] += w * S.c_N[c, 1]
-                r[4 * pe + 4] += w * S.c_N[c, 2]
-                r[4 * pe + 5] += w * S.c_N[c, 3]
-        for j in range(n_drop):
-            if S.slack[j] != 0:
-                r[D.d_lo[j]] += af * S.c_prev[j]
-                r[D.d_up[j]] -= af * S.c_prev[j]
-
-        # ---- 2. base solve L D L^T anew = r (five trailing values kept in registers) ----
-        y1 = y2 = y3 = y4 = y5 = 0.0
-        for i in range(n):
-            sacc = r[i] - L5[i] * y5 - L4[i] * y4 - L3[i] * y3 - L2[i] * y2
-            sacc -= L1[i] * y1
-            anew[i] = sacc
-            y5 = y4
-            y4 = y3
-            y3 = y2
-            y2 = y1
-            y1 = sacc
-        y1 = y2 = y3 = y4 = y5 = 0.0
-        for i in range(n - 1, -1, -1):
-            sacc = anew[i] * Dinv[i] - C5[i] * y5 - C4[i] * y4 - C3[i] * y3 - C2[i] * y2
-            sacc -= C1[i] * y1
-            anew[i] = sacc
-            y5 = y4
-            y4 = y3
-            y3 = y2
-            y2 = y1
-            y1 = sacc
-        for i in range(p):
-            vtp[i] = vp[i] + c1 * ap[i]
-            utp[i] = up[i] + (1.0 - af) * (dt * vp[i] + c2 * ap[i])
-        for i in range(p):
-            sacc = (S.fconst[i] + (1.0 - af) * S.fact[i] + af * S.fact_prev[i])
-            for j in range(p):
-                sacc -= am * D.Mp[i, j] * ap[j] + D.Cp[i, j] * vtp[j] + D.Kp[i, j] * utp[j]
-            rp[i] = sacc
-        for c in range(n_c):
-            rp[D.c_dof[c]] -= af * D.c_sign[c] * S.c_lam[c]
-        for i in range(p):
-            sacc = 0.0
-            for j in range(p):
-                sacc += D.Apinv[i, j] * rp[j]
-            apnew[i] = sacc
-
-        # ---- 3. nonlinear forces of this step ----------------------------
-        for c in range(n_c):
-            dc = D.c_dof[c]
-            y = up[dc] + dt * vp[dc] + c2 * ap[dc] + bdt2 * apnew[dc]
-            wc = 0.0
-            for q in range(4):
-                dq = dofs[c, q]
-                wc += Nc[c, q] * (u[dq] + dt * v[dq] + c2 * a[dq] + bdt2 * anew[dq])
-            p0[c] = D.c_sign[c] * (y - zsx[c] - wc)
-            on[c] = p0[c] > 0.0
-        for c in range(n_c):
-            for c2_ in range(n_c):
-                f = D.Apinv[D.c_dof[c], D.c_dof[c2_]]
-                for q1 in range(4):
-                    for q2 in range(4):
-                        f += Nc[c, q1] * Nc[c2_, q2] * _inv_entry(D, dofs[c, q1], dofs[c2_, q2])
-                Fcc[c, c2_] = D.c_sign[c] * D.c_sign[c2_] * f
-        for j in range(n_drop):
-            lo = D.d_lo[j]
-            hi = D.d_up[j]
-            e0[j] = (u[hi] + dt * v[hi] + c2 * a[hi] + bdt2 * anew[hi]) - (u[lo] + dt * v[lo] + c2 * a[lo] + bdt2 * anew[lo])
-            for c in range(n_c):
-                hsum = 0.0
-                for q in range(4):
-                    hsum += Nc[c, q] * _window_value(D.Zd_start[j], D.Zd[j], dofs[c, q])
-                H[c, j] = hsum
-        for j in range(n_drop):
-            slack_new[j] = 1 if (S.slack[j] != 0 or D.d_delta0[j] + e0[j] < 0.0) else 0
-        iters = 0
-        converged = False
-        while iters < MAX_ACTIVE_SET_ITERS:
-            iters += 1
-            m = 0
-            for c in range(n_c):
-                if on[c]:
-                    act[m] = -1 - c
-                    m += 1
-            for j in range(n_drop):
-                if slack_new[j] != 0:
-                    act[m] = j
-                    m += 1
-            for i1 in range(m):
-                bi = act[i1]
-                for i2 in range(m):
-                    bj = act[i2]
-                    if bi < 0:
-                        ci = -1 - bi
-                        if bj < 0:
-                            cj = -1 - bj
-                            Amat[i1, i2] = (1.0 if ci == cj else 0.0) + D.c_k[ci] * s_fac * Fcc[ci, cj]
-                        else:
-                            Amat[i1, i2] = -D.c_k[ci] * s_fac * D.c_sign[ci] * H[ci, bj]
-                    else:
-                        dk = D.d_dk[bi]
-                        if bj < 0:
-                            cj = -1 - bj
-                            Amat[i1, i2] = dk * s_fac * D.c_sign[cj] * H[cj, bi]
-                        else:
-                            g = (_window_value(D.Zd_start[bj], D.Zd[bj], D.d_up[bi])
-                                 - _window_value(D.Zd_start[bj], D.Zd[bj], D.d_lo[bi]))
-                            Amat[i1, i2] = (1.0 if bi == bj else 0.0) - dk * s_fac * g
-                if bi < 0:
-                    bvec[i1] = D.c_k[-1 - bi] * p0[-1 - bi]
-                else:
-                    bvec[i1] = -D.d_dk[bi] * (D.d_delta0[bi] + e0[bi])
-            for i1 in range(m):
-                qsol[i1] = bvec[i1]
-            _solve_small(Amat, qsol, m)
-            for c in range(n_c):
-                lam[c] = 0.0
-            for j in range(n_drop):
-                cnew[j] = 0.0
-            for i1 in range(m):
-                if act[i1] < 0:
-                    lam[-1 - act[i1]] = qsol[i1]
-                else:
-                    cnew[act[i1]] = qsol[i1]
-            # check the active set against the corrected state
-            changed = False
-            for c in range(n_c):
-                pc = p0[c]
-                for c2_ in range(n_c):
-                    pc -= s_fac * Fcc[c, c2_] * lam[c2_]
-                for i1 in range(m):
-                    if act[i1] >= 0:
-                        pc += s_fac * D.c_sign[c] * H[c, act[i1]] * cnew[act[i1]]
-                if (pc > 0.0) != on[c]:
-                    changed = True
-                    on[c] = pc > 0.0
-            for j in range(n_drop):
-                ej = e0[j]
-                for c in range(n_c):
-                    ej += s_fac * D.c_sign[c] * lam[c] * H[c, j]
-                for i1 in range(m):
-                    bk = act[i1]
-                    if bk >= 0:
-                        g = _window_value(D.Zd_start[bk], D.Zd[bk], D.d_up[j]) - _window_value(D.Zd_start[bk], D.Zd[bk], D.d_lo[j])
-                        ej -= s_fac * cnew[bk] * g
-                sl = 1 if D.d_delta0[j] + ej < 0.0 else 0
-                if sl != slack_new[j]:
-                    changed = True
-                slack_new[j] = sl
-            if not changed:
-                converged = True
-                break
-        if not converged:
-            S.ist[I_STATUS] = STATUS_NOCONV
-            return k
-        for c in range(n_c):
-            if not on[c]:
-                lam[c] = 0.0
-
-        # ---- 4. corrections inside the windows, Newmark updates -----------
-        any_lost = False
-        for c in range(n_c):
-            if lam[c] == 0.0:
-                any_lost = True
-                continue
-            fl = (1.0 - af) * D.c_sign[c] * lam[c]
-            e = S.c_elem[c]
-            for q in range(4):
-                node = e + (q // 2)
-                col = q % 2
-                st = D.Zc_start[node]
-                w = fl * Nc[c, q]
-                for kk in range(Lw):
-                    anew[st + kk] += w * D.Zc[node, col, kk]
-            for i in range(p):
-                apnew[i] -= fl * D.Apinv[i, D.c_dof[c]]
-        nsl = 0
-        for j in range(n_drop):
-            if slack_new[j] != 0:
-                nsl += 1
-                fcj = (1.0 - af) * cnew[j]
-                st = D.Zd_start[j]
-                for kk in range(Lwd):
-                    anew[st + kk] -= fcj * D.Zd[j, kk]
-            S.slack[j] = slack_new[j]
-            S.c_prev[j] = cnew[j] if slack_new[j] != 0 else 0.0
-        for i in range(n):  # Newmark update, fused with the next step's predictor terms
-            ui = u[i] + dt * v[i] + c2 * a[i] + bdt2 * anew[i]
-            vi = v[i] + dt * ((1.0 - gm) * a[i] + gm * anew[i])
-            ai = anew[i]
-            u[i] = ui
-            v[i] = vi
-            a[i] = ai
-            vt = vi + c1 * ai
-            x1[BW + i] = am * ai + cM * vt
-            x2[BW + i] = ui + (1.0 - af) * (dt * vi + c2 * ai) + cK * vt
-        for i in range(p):
-            up[i] += dt * vp[i] + c2 * ap[i] + bdt2 * apnew[i]
-            vp[i] += dt * ((1.0 - gm) * ap[i] + gm * apnew[i])
-            ap[i] = apnew[i]
-            S.fact_prev[i] = S.fact[i]
-        S.fs[F_T] = t1
-        for c in range(n_c):
-            S.c_lam[c] = lam[c]
-            S.c_pelem[c] = S.c_elem[c]
-            for q in range(4):
-                S.c_N[c, q] = Nc[c, q]
-        S.ist[I_STEP] += 1
-        S.ist[I_ITERS] += iters
-        if iters > S.ist[I_MAXIT]:
-            S.ist[I_MAXIT] = iters
-        if any_lost:
-            S.ist[I_LOSS] += 1
-        S.ist[I_NSLACK] = nsl
-
         row = h_off + k
-        h_t[row] = t1
-        h_x[row] = xref
-        ok = True
-        for c in range(n_c):
-            w_at = 0.0
-            for q in range(4):
-                w_at += Nc[c, q] * u[dofs[c, q]]
-            h_lam[row, c] = lam[c]
-            h_w[row, c] = w_at + zsx[c]
-            if not (np.isfinite(lam[c]) and abs(w_at) < BLOWUP_M):
-                ok = False
-        for i in range(p):
-            h_y[row, i] = up[i]
-            if not abs(up[i]) < BLOWUP_M:
-                ok = False
-        for i in range(D.rec_dofs.shape[0]):
-            h_rec[row, i] = u[D.rec_dofs[i]]
-        h_slack[row] = nsl
-        h_iter[row] = iters
-        if not ok:
-            S.ist[I_STATUS] = STATUS_NONFINITE
-            return k + 1
+        for s in range(n_sys):
+            _body_forces(s, Ds, Ss, A, L)
+            if not step_subsystem(Ds[s], Ss[s], Ws[s], Hs[s], row):
+                return k + 1 if Ss[s].ist[I_STATUS] == STATUS_NONFINITE and s == n_sys - 1 else k
+            _link_reactions(s, Ss, L)
+        for q in range(A.dof.shape[0]):
+            A.hist[row, q] = A.f[q]
     return n_steps
 
 
 @njit(cache=True)
-def advance_actuated(D, S, n_steps, cmd, delay_buf, delay_pos, lag_a, stage, f_act,
-                     h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off, f_hist):
-    """``n_steps`` physics steps with an actuator between a constant command ``cmd`` (N)
-    and body DOF ``stage``: a transport delay (ring buffer ``delay_buf``, read/write index
-    ``delay_pos[0]``) then a first-order lag (``f += lag_a (delayed - f)`` per step, the
-    exact discretisation of ``tau df/dt = u - f``). ``f_act[0]`` holds the actuator force
-    and ``f_hist`` receives it per step. Returns (steps done, steps with a lost contact)."""
-    old = get_mxcsr()
+def advance_runs(runs, ctl):
+    """Advance every run of the list ``runs`` (items ``(Ds, Ss, Hs, A, L)``, see
+    :func:`advance_run`): run ``b`` by ``ctl[b, C_NSTEPS]`` steps from history row
+    ``ctl[b, C_HOFF]``; the steps done go to ``ctl[b, C_DONE]``. Flush-to-zero is set
+    around each run (see :mod:`cpvt_env.fpu`)."""
+    for b in range(len(runs)):
+        _advance_one(runs, ctl, b)
+
+
+@njit(cache=True, parallel=True)
+def advance_runs_parallel(runs, ctl):
+    """:func:`advance_runs` with the runs spread over the cores (each run's arithmetic unchanged)."""
+    n = np.int64(len(runs))  # a signed induction variable (prange over len() is unsigned)
+    for b in prange(n):
+        _advance_one(runs, ctl, b)
+
+
+@njit(cache=True)
+def _advance_one(runs, ctl, b):
+    Ds, Ss, Hs, A, L = runs[b]
+    old = get_mxcsr()  # per thread: the MXCSR register is not shared between threads
     set_mxcsr(old | FTZ_DAZ)
-    W = workspace(D, S)
-    nd = delay_buf.shape[0]
-    done = 0
-    lost = 0
-    for k in range(n_steps):
-        if nd > 0:
-            delayed = delay_buf[delay_pos[0]]
-            delay_buf[delay_pos[0]] = cmd
-            delay_pos[0] = (delay_pos[0] + 1) % nd
-        else:
-            delayed = cmd
-        f_act[0] += lag_a * (delayed - f_act[0])
-        for i in range(S.fact.shape[0]):
-            S.fact[i] = 0.0
-        S.fact[stage] = f_act[0]
-        if advance_impl(D, S, W, 1, h_t, h_x, h_lam, h_y, h_w, h_rec, h_slack, h_iter, h_off + k) != 1:
-            break
-        f_hist[k] = f_act[0]
-        done += 1
-        if S.c_lam[0] == 0.0:
-            lost += 1
+    ctl[b, C_DONE] = advance_run(Ds, Ss, Hs, A, L, ctl[b, C_NSTEPS], ctl[b, C_HOFF])
     set_mxcsr(old)
-    return done, lost
+
+
+def check_run(Ds, Ss, Hs, A, L) -> None:
+    """Check every index the compiled driver will use (raises ``ValueError``): the
+    kernel itself does no bounds checking."""
+    n_sys = len(Ds)
+    if not (len(Ss) == len(Hs) == n_sys >= 1):
+        raise ValueError("a run needs one state and one history per subsystem")
+    m = None
+    for D, S, H in zip(Ds, Ss, Hs):
+        p, n_c = S.up.shape[0], D.c_dof.shape[0]
+        if D.Mp.shape != (p, p) or np.any((D.c_dof < 0) | (D.c_dof >= p)):
+            raise ValueError("contact body DOF outside the body")
+        m = H.t.shape[0] if m is None else min(m, H.t.shape[0])
+        if H.lam.shape[1:] != (n_c,) or H.y.shape[1:] != (p,) or H.rec.shape[1:] != D.rec_dofs.shape:
+            raise ValueError("history arrays do not match the subsystem")
+    n_a = A.dof.shape[0]
+    if np.any((A.sys < 0) | (A.sys >= n_sys)):
+        raise ValueError(f"actuator subsystem outside 0..{n_sys - 1}")
+    for q in range(n_a):
+        p = Ss[int(A.sys[q])].up.shape[0]
+        if not 0 <= int(A.dof[q]) < p:
+            raise ValueError(f"actuator {q} acts on body DOF {int(A.dof[q])}, outside 0..{p - 1}")
+        if not (0 <= int(A.nd[q]) <= A.buf.shape[1] and 0 <= int(A.pos[q]) < max(int(A.nd[q]), 1)):
+            raise ValueError(f"actuator {q}: delay line index outside its buffer")
+    if A.hist.shape[1:] != (n_a,) or A.hist.shape[0] < m:
+        raise ValueError("actuator history does not match the run")
+    for l in range(L.src.shape[0]):
+        s, d = int(L.src[l]), int(L.dst[l])
+        if not 0 <= s < d < n_sys:
+            raise ValueError(f"link {l}: source {s} must be an earlier subsystem than its destination {d}")
+        ps, pd = Ss[s].up.shape[0], Ss[d].up.shape[0]
+        if np.any((L.src_dof[l] < 0) | (L.src_dof[l] >= ps)) or not 0 <= int(L.dst_dof[l]) < pd:
+            raise ValueError(f"link {l}: DOF outside its body")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .io import savefig  # through a temporary file and a rename
+
 from pathlib import Path
 
 import matplotlib
@@ -34,7 +36,7 @@ def plot_contact_force(results: dict, path: Path) -> Path:
         ax.legend(loc="upper right", fontsize=8, ncol=4)
     axes[-1, 0].set_xlabel("position along the line (m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -55,7 +57,7 @@ def plot_support_uplift(results: dict, path: Path) -> Path:
         ax.set_title(f"{s:g} km/h: max {res.metrics['uplift_max_mm']:.1f} mm")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -78,7 +80,7 @@ def plot_simulation(res, path: Path) -> Path:
     a2.set_xlabel("position along the line (m)")
     a2.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -105,6 +107,6 @@ def plot_irregularity(x, z, spectrum: str, track_class: int, path: Path) -> Path
     a2.set_ylabel("PSD (m²/(cycle/m))")
     a2.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -131,7 +131,9 @@ def plot(result: dict, path: Path) -> Path:
     axes[0, -1].legend(fontsize=6)
     fig.suptitle(f"Table {result['table']}: paper (dashed) and ours (solid)")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    from .io import savefig
+
+    savefig(fig, path, dpi=100)
     plt.close(fig)
     return path
 
@@ -141,8 +143,10 @@ def write(result: dict, out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     stem = f"table{result['table']}"
     p_json, p_csv = out / f"{stem}.json", out / f"{stem}.csv"
-    p_json.write_text(json.dumps(result, indent=2))
+    from .io import write_json, write_text
+
+    write_json(p_json, result)
     cols = list(dict.fromkeys(k for r in result["rows"] for k in r))  # first-seen order
     lines = [",".join(cols)] + [",".join(str(r.get(c, "")) for c in cols) for r in result["rows"]]
-    p_csv.write_text("\n".join(lines) + "\n")
+    write_text(p_csv, "\n".join(lines) + "\n")
     return [p_json, p_csv, plot(result, out / f"{stem}.png")]

@@ -74,6 +74,8 @@ class CoupledSystem:
             c_dof=self.contacts[0], c_off=self.contacts[1], c_sign=self.contacts[2], c_k=self.contacts[3],
             rec_dofs=(4 * st.support_nodes).astype(np.int64),
         )
+        # one memory layout for every field, so the data of all subsystems share one compiled type
+        self.data = KernelData(*(np.ascontiguousarray(a) for a in self.data))
         self.window_half_width = half
         self._K_static_lu = None
         self.build_s = time.perf_counter() - t0
@@ -178,7 +180,8 @@ class CoupledSystem:
             u=u_all[:n].copy(), v=np.zeros(n), a=np.zeros(n), up=u_all[n:].copy(), vp=np.zeros(p), ap=np.zeros(p),
             fs=np.zeros(8), ist=np.zeros(8, np.int64), c_elem=np.zeros(n_c, np.int64),
             c_pelem=np.zeros(n_c, np.int64), c_lam=lam, c_N=np.zeros((n_c, 4)), c_prev=corr,
-            slack=slack.astype(np.int8), fconst=fconst, fact=np.zeros(p), fact_prev=np.zeros(p),
+            slack=slack.astype(np.int8), fconst=fconst, fext=np.zeros(p), fcoup=np.zeros(p), fact=np.zeros(p),
+            fact_prev=np.zeros(p),
             r=np.zeros(n), x1=np.zeros(n + 2 * BW), x2=np.zeros(n + 2 * BW),
             anew=np.zeros(n + BW), apnew=np.zeros(p),
         )
@@ -242,21 +245,68 @@ class CoupledSystem:
         return u, lam, slack, corr
 
 
+class PantographTrain:
+    """Several identical pantographs as one lumped body: block-diagonal matrices, pantograph
+    ``i`` owning DOFs ``i*p1 .. (i+1)*p1 - 1`` (head first, as in :class:`Pantograph`)."""
+
+    def __init__(self, panto: Pantograph, count: int):
+        self.panto, self.count = panto, int(count)
+        self.stage_count = panto.n_dof
+        self.n_dof = panto.n_dof * self.count
+        self.M = sla.block_diag(*[panto.M] * self.count)
+        self.C = sla.block_diag(*[panto.C] * self.count)
+        self.K = sla.block_diag(*[panto.K] * self.count)
+
+    def constant_force(self, speed_ms: float) -> np.ndarray:
+        return np.tile(self.panto.constant_force(speed_ms), self.count)
+
+
 class System(CoupledSystem):
-    """Catenary + pantograph: one contact (pantograph head, pushing up) at the reference point.
+    """Catenary + pantographs: pantograph ``i`` (0 = leading) touches the contact wire
+    ``i * spacing_m`` behind the reference point (its head pushing up).
 
     Parameters
     ----------
     catenary_cfg, pantograph_cfg, sim_cfg:
         Validated configs (see :mod:`cpvt_env.config`).
+    pantographs: number of identical pantographs (>= 1).
+    spacing_m: distance between neighbouring pantographs, m (> 0 with several).
     """
 
-    def __init__(self, catenary_cfg: dict, pantograph_cfg: dict, sim_cfg: dict):
+    def __init__(self, catenary_cfg: dict, pantograph_cfg: dict, sim_cfg: dict, pantographs: int = 1,
+                 spacing_m: float = 0.0):
+        if isinstance(pantographs, bool) or not isinstance(pantographs, (int, np.integer)) or pantographs < 1:
+            raise InputError(f"pantographs must be a whole number >= 1, got {pantographs!r}")
+        if pantographs > 1 and not (isinstance(spacing_m, (int, float, np.number)) and np.isfinite(spacing_m)
+                                    and spacing_m > 0):
+            raise InputError(f"spacing_m must be a positive number of metres with several pantographs, got {spacing_m!r}")
         self.catenary_cfg, self.pantograph_cfg = catenary_cfg, pantograph_cfg
         self.cat: Catenary = build_catenary(catenary_cfg, sim_cfg["element_length_m"])
         self.panto: Pantograph = build_pantograph(pantograph_cfg)
-        contacts = ([0], [0.0], [1.0], [sim_cfg["contact_stiffness_N_per_m"]])
-        super().__init__(self.cat, self.panto, contacts, sim_cfg)
+        self.n_pantographs = int(pantographs)
+        self.spacing_m = float(spacing_m) if self.n_pantographs > 1 else 0.0
+        self.train_length_m = (self.n_pantographs - 1) * self.spacing_m
+        p1 = self.panto.n_dof
+        body = self.panto if self.n_pantographs == 1 else PantographTrain(self.panto, self.n_pantographs)
+        k = sim_cfg["contact_stiffness_N_per_m"]
+        contacts = ([i * p1 for i in range(self.n_pantographs)], [-i * self.spacing_m for i in range(self.n_pantographs)],
+                    [1.0] * self.n_pantographs, [k] * self.n_pantographs)
+        super().__init__(self.cat, body, contacts, sim_cfg)
+
+    def stage_dof(self, pantograph: int, stage: int) -> int:
+        """Body DOF of ``stage`` (0 = head, -1 = frame / bottom stage) of ``pantograph`` (0 = leading)."""
+        p1 = self.panto.n_dof
+        if not -self.n_pantographs <= pantograph < self.n_pantographs:
+            raise InputError(f"pantograph must be in 0..{self.n_pantographs - 1}, got {pantograph!r}")
+        if not -p1 <= stage < p1:
+            raise InputError(f"stage must be in 0..{p1 - 1} for the {p1}-stage pantograph, got {stage!r}")
+        return (pantograph % self.n_pantographs) * p1 + stage % p1
+
+    def body_slice(self, pantograph: int) -> slice:
+        """The DOFs of ``pantograph`` in the body state."""
+        p1 = self.panto.n_dof
+        i = pantograph % self.n_pantographs
+        return slice(i * p1, (i + 1) * p1)
 
 
 def _row_aligned(B: np.ndarray, name: str) -> dict:

@@ -63,17 +63,18 @@ def validate_en50318(speeds: list[float] | None = None, dt: float | None = None,
 
 def write_report(report: dict, results: dict[float, Result], out_dir: str | Path) -> list[Path]:
     """Write ``en50318.json``, ``en50318.csv`` and the two PNG figures to ``out_dir``."""
+    from .io import write_json, write_text
     from .plotting import plot_contact_force, plot_support_uplift
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "en50318.json", out / "en50318.csv"]
-    paths[0].write_text(json.dumps(report, indent=2))
+    write_json(paths[0], report)
     lines = ["speed_kmh,metric,range_lo,range_hi,value,pass"]
     for c in report["cases"]:
         for k, m in c["metrics"].items():
             lines.append(f"{c['speed_kmh']:g},{k},{m['range'][0]:g},{m['range'][1]:g},{m['value']:.6g},{m['pass']}")
-    paths[1].write_text("\n".join(lines) + "\n")
+    write_text(paths[1], "\n".join(lines) + "\n")
     paths.append(plot_contact_force(results, out / "en50318_contact_force.png"))
     paths.append(plot_support_uplift(results, out / "en50318_uplift.png"))
     return paths

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import shutil
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -30,12 +28,14 @@ ENV = "cpvt_env/ActivePantograph-v0"
 
 
 def candidates(run: Path):
+    """(label, model path) of every complete checkpoint and the final model, in the safe form
+    (``.policy.pt`` / ``.json`` / ``.norm.npz``; SB3Controller finds the run's config.yaml and
+    schedule in the run directory)."""
     steps_of = lambda p: int(re.findall(r"\d+", p.name)[0])  # noqa: E731
-    for ck in sorted((run / "checkpoints").glob("rl_model_*_steps.zip"), key=steps_of):
-        steps = steps_of(ck)
-        yield str(steps), ck, run / "checkpoints" / f"rl_model_vecnormalize_{steps}_steps.pkl"
-    if (run / "model.zip").is_file():
-        yield "final", run / "model.zip", run / "vecnormalize.pkl"
+    for ck in sorted((run / "checkpoints").glob("rl_model_*_steps.json"), key=steps_of):
+        yield str(steps_of(ck)), ck.with_name(ck.name[: -len(".json")] + ".zip")
+    if (run / "model.json").is_file():
+        yield "final", run / "model.zip"
 
 
 def main() -> None:
@@ -53,35 +53,26 @@ def main() -> None:
     print("| checkpoint | " + " | ".join(f"{s:g} km/h: Δσ % / Δmean N" for s in speeds) + " | score |")
     print("|---|" + "---:|" * (len(speeds) + 1))
     best = None
-    with tempfile.TemporaryDirectory() as tmp:
-        for label, model, norm in candidates(run):
-            d = Path(tmp) / label
-            d.mkdir()
-            shutil.copy(model, d / "model.zip")
-            if norm.is_file():  # absent when the run did not normalise observations
-                shutil.copy(norm, d / "vecnormalize.pkl")
-            for f in ("config.yaml", "feedforward_schedule.npz"):
-                if (run / f).is_file():
-                    shutil.copy(run / f, d / f)
-            ctrl = SB3Controller(d / "model.zip")
-            kw = ctrl.env_options()
-            cells, reds, ok = [], [], True
-            for s in speeds:
-                if s not in envs:
-                    envs[s] = gym.make(ENV, speed_kmh=s, **kw)
-                env = envs[s]
-                if s not in passive:
-                    passive[s] = [run_episode(env, PassiveController(), sd)["metrics"] for sd in seeds]
-                ctl = [run_episode(env, ctrl, sd)["metrics"] for sd in seeds]
-                red = 100 * (1 - np.mean([m["std_N"] for m in ctl]) / np.mean([m["std_N"] for m in passive[s]]))
-                dm = np.mean([m["mean_N"] for m in ctl]) - np.mean([m["mean_N"] for m in passive[s]])
-                ok &= abs(dm) <= args.max_mean_shift and max(m["loss_pct"] for m in ctl) == 0.0
-                reds.append(red)
-                cells.append(f"{red:.1f} / {dm:+.2f}")
-            score = float(np.mean(reds)) if ok else float("nan")
-            print(f"| {label} | " + " | ".join(cells) + f" | {score:.1f} |", flush=True)
-            if ok and (best is None or score > best[1]):
-                best = (label, score)
+    for label, model in candidates(run):
+        ctrl = SB3Controller(model)
+        kw = ctrl.env_options()
+        cells, reds, ok = [], [], True
+        for s in speeds:
+            if s not in envs:
+                envs[s] = gym.make(ENV, speed_kmh=s, **kw)
+            env = envs[s]
+            if s not in passive:
+                passive[s] = [run_episode(env, PassiveController(), sd)["metrics"] for sd in seeds]
+            ctl = [run_episode(env, ctrl, sd)["metrics"] for sd in seeds]
+            red = 100 * (1 - np.mean([m["std_N"] for m in ctl]) / np.mean([m["std_N"] for m in passive[s]]))
+            dm = np.mean([m["mean_N"] for m in ctl]) - np.mean([m["mean_N"] for m in passive[s]])
+            ok &= abs(dm) <= args.max_mean_shift and max(m["loss_pct"] for m in ctl) == 0.0
+            reds.append(red)
+            cells.append(f"{red:.1f} / {dm:+.2f}")
+        score = float(np.mean(reds)) if ok else float("nan")
+        print(f"| {label} | " + " | ".join(cells) + f" | {score:.1f} |", flush=True)
+        if ok and (best is None or score > best[1]):
+            best = (label, score)
     print(f"\nbest: {best[0]} (mean σ reduction {best[1]:.1f} %)" if best else "\nno checkpoint qualifies")
 
 

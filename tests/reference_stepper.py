@@ -15,7 +15,15 @@ from cpvt_env.fem import hermite
 
 
 def reference_run(system, speed_ms, x0, n_steps, fact_head=0.0):
-    cat, pan, ga, dt = system.cat, system.panto, system.ga, system.dt
+    """Contact force and head displacement of the (leading) pantograph, (n_steps,) each."""
+    lam, heads = reference_run_all(system, speed_ms, x0, n_steps, fact_head)
+    return lam[:, 0], heads[:, 0]
+
+
+def reference_run_all(system, speed_ms, x0, n_steps, fact_head=0.0):
+    """Every contact of ``system`` (several pantographs on one catenary): contact forces
+    and head displacements, (n_steps, n_contacts) each."""
+    cat, pan, ga, dt = system.cat, system.body, system.ga, system.dt
     am, af, g, b = ga
     kc = system.sim_cfg["contact_stiffness_N_per_m"]
     nw, p = cat.n_dof, pan.n_dof
@@ -28,10 +36,11 @@ def reference_run(system, speed_ms, x0, n_steps, fact_head=0.0):
     up = lo + 2
     kt, kcomp = cat.dropper_k_tension, cat.dropper_k_compression
     delta0 = cat.dropper_tension0 / kt
-    head = nw
+    c_dof, c_off = system.contacts[0], system.contacts[1]
+    heads = [nw + int(d) for d in c_dof]
     fconst = np.zeros(n)
     fconst[nw:] = pan.constant_force(speed_ms)
-    fconst[head] += fact_head
+    fconst[heads[0]] += fact_head
 
     def contact_geom(x):
         e = cat.element_of(x)
@@ -45,18 +54,19 @@ def reference_run(system, speed_ms, x0, n_steps, fact_head=0.0):
         """Force vector of contact + dropper corrections and its Jacobian d f / d u."""
         f = np.zeros(n)
         rows, cols, vals = [], [], []
-        d, N, zs = contact_geom(x)
-        pen = u[head] - zs - N @ u[d]
-        if pen > 0:
-            lam = kc * pen
-            f[d] += lam * N
-            f[head] -= lam
-            gvec_idx = np.concatenate([d, [head]])
-            gvec = np.concatenate([-N, [1.0]])  # d pen / d u
-            force_dir = np.concatenate([N, [-1.0]])
-            for i, fi in zip(gvec_idx, force_dir):
-                for j, gj in zip(gvec_idx, gvec):
-                    rows.append(i); cols.append(j); vals.append(kc * fi * gj)
+        for head, off in zip(heads, c_off):
+            d, N, zs = contact_geom(x + off)
+            pen = u[head] - zs - N @ u[d]
+            if pen > 0:
+                lam = kc * pen
+                f[d] += lam * N
+                f[head] -= lam
+                gvec_idx = np.concatenate([d, [head]])
+                gvec = np.concatenate([-N, [1.0]])  # d pen / d u
+                force_dir = np.concatenate([N, [-1.0]])
+                for i, fi in zip(gvec_idx, force_dir):
+                    for j, gj in zip(gvec_idx, gvec):
+                        rows.append(i); cols.append(j); vals.append(kc * fi * gj)
         eps = delta0 + u[up] - u[lo]
         slack = eps < 0
         for j in np.nonzero(slack)[0]:
@@ -76,8 +86,8 @@ def reference_run(system, speed_ms, x0, n_steps, fact_head=0.0):
     a = np.zeros(n)
     x_prev = x0
     f_prev, _ = nonlinear(u, x_prev)
-    lam_hist = np.zeros(n_steps)
-    head_hist = np.zeros(n_steps)
+    lam_hist = np.zeros((n_steps, len(heads)))
+    head_hist = np.zeros((n_steps, len(heads)))
     for k in range(n_steps):
         t1 = (k + 1) * dt
         x1 = x0 + speed_ms * t1
@@ -99,7 +109,8 @@ def reference_run(system, speed_ms, x0, n_steps, fact_head=0.0):
         v = v + dt * ((1 - g) * a + g * an)
         a = an
         f_prev, _ = nonlinear(u, x1)
-        d, N, zs = contact_geom(x1)
-        lam_hist[k] = max(kc * (u[head] - zs - N @ u[d]), 0.0)
-        head_hist[k] = u[head]
+        for c, (head, off) in enumerate(zip(heads, c_off)):
+            d, N, zs = contact_geom(x1 + off)
+            lam_hist[k, c] = max(kc * (u[head] - zs - N @ u[d]), 0.0)
+            head_hist[k, c] = u[head]
     return lam_hist, head_hist

@@ -70,9 +70,10 @@ def test_short_training_saves_loads_evaluates(algo, hp, tmp_path):
     env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, first_span=5, last_span=5, preview_m=(3.0,))
     m = run_episode(env, ctrl, 3)["metrics"]
     assert np.isfinite(m["std_N"])
-    # resume continues from the saved model and statistics
-    train(str(p), timesteps=200, out=str(tmp_path / "run2"), resume=str(out), progress=False)
+    # resume continues from the latest complete checkpoint (the final state, 600 steps) up to the total
+    train(str(p), timesteps=800, out=str(tmp_path / "run2"), resume=str(out), progress=False)
     assert (tmp_path / "run2" / "model.zip").is_file()
+    assert json.loads((tmp_path / "run2" / "model.json").read_text())["num_timesteps"] >= 800  # PPO: whole rollouts
 
 
 def test_pretrained_is_shipped_small_and_beats_passive(tmp_path, capsys):
@@ -82,7 +83,9 @@ def test_pretrained_is_shipped_small_and_beats_passive(tmp_path, capsys):
     from agents.registry import PRETRAINED
 
     files = sorted(PRETRAINED.parent.iterdir())
-    assert {"model.zip", "vecnormalize.pkl", "config.yaml", "feedforward_schedule.npz"} <= {f.name for f in files}
+    names = {f.name for f in files}
+    assert {"model.policy.pt", "model.json", "model.norm.npz", "config.yaml", "feedforward_schedule.npz"} <= names
+    assert not any(n.endswith((".zip", ".pkl")) for n in names)  # shipped as data only: nothing to unpickle
     assert sum(f.stat().st_size for f in files) < 5 * 2**20
     code = main(["evaluate", "--controller", "pretrained", "--speeds", "300", "--episodes", "1", "--seed", "500",
                  "--out", str(tmp_path), "--json"])

@@ -59,7 +59,7 @@ def test_bad_config_cli_exit_2(tmp_path, capsys):
     cfg = base("catenary")
     cfg["contact_wire"]["tension_N"] = -1
     path = write(tmp_path, "catenary", cfg)
-    assert main(["simulate", "--catenary", path, "--speed", "250"]) == 2
+    assert main(["simulate", "--catenary", path, "--speed", "250", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "contact_wire.tension_N" in err and "Traceback" not in err
 
@@ -98,7 +98,8 @@ def test_speed_at_wave_speed_refused_and_above_70pct_warned():
     ],
 )
 def test_cli_bad_input_exit_2(argv, fragment, capsys, tmp_path):
-    assert main(argv + ["--out", str(tmp_path)] if argv[0] in ("simulate",) else argv) == 2
+    assert main(argv + ["--out", str(tmp_path / "out")] if argv[0] in ("simulate", "validate") and "en50999" not in argv
+                else argv) == 2
     err = capsys.readouterr().err.strip()
     assert fragment in err
     assert err.count("\n") == 0 and "Traceback" not in err

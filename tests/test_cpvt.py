@@ -121,6 +121,6 @@ def test_reproduce_table8_json(tmp_path, capsys):
     assert (tmp_path / "table8.json").exists() and (tmp_path / "table8.csv").exists()
 
 
-def test_reproduce_bad_speed(capsys):
-    assert main(["reproduce", "table7", "--speeds", "275"]) == 2
+def test_reproduce_bad_speed(capsys, tmp_path):
+    assert main(["reproduce", "table7", "--speeds", "275", "--out", str(tmp_path)]) == 2
     assert "200, 250, 300, 325 km/h, not 275" in capsys.readouterr().err

@@ -54,10 +54,17 @@ def test_same_seed_same_trajectory_different_seed_differs():
 
 
 def test_zero_action_reproduces_simulate():
+    """A zero-action episode is the passive run; its final metrics come from a run-out of
+    0.29 s (the analysis filter's settling to 1e-6, run_out_steps) instead of the rest of
+    the line, and agree with cpvt simulate within 1e-7 relative (measured: 1e-9)."""
     env = make(speed_kmh=300.0)
     _, info = rollout(env, 0, policy=lambda o, k: np.zeros(1, np.float32))
     ref = cpvt_env.simulate("en50318", "en50318", 300.0).metrics
-    assert info["metrics"] == ref
+    assert info["metrics"].keys() == ref.keys()
+    for k, v in ref.items():
+        assert info["metrics"][k] == pytest.approx(v, rel=1e-7, abs=1e-9), k
+    sim = env.unwrapped.sim
+    assert sim.total_steps - sim.steps_done > 2000  # the rest of the line (~2600 steps) is not simulated
 
 
 def test_observation_inside_bounds_and_actions_checked():
@@ -177,20 +184,19 @@ def test_irregular_span_config_rules(tmp_path):
         load_config("catenary", str(p))
 
 
-def test_compiled_actuator_matches_python_actuator():
-    """The CP env runs the actuator (delay, lag) inside the compiled loop; the CPVT env in
-    Python. Forcing the Python path on the CP env gives the same trajectory."""
-    fast = make(speed_kmh=300.0, actuator="harsh", **FAST)
-    slow = make(speed_kmh=300.0, actuator="harsh", **FAST)
+def test_cpvt_env_actuator_follows_the_delay_and_lag_law():
+    """Both ids run the actuator inside the compiled driver; on the CPVT id the force history
+    is the command history through the delay line and the exact first-order lag."""
+    env = make("cpvt_env/ActivePantographCPVT-v0", speed_kmh=300.0, actuator="harsh", track_class=3,
+               **dict(FAST, final_metrics=True))
     pol = lambda o, k: np.array([np.sin(0.3 * k)], np.float32)  # noqa: E731
-    a, _ = rollout(fast, 5, pol)
-    slow.reset(seed=5)
-    slow.unwrapped._fast = False
-    out, k = [], 0
-    while True:
-        obs, r, term, trunc, _ = slow.step(pol(None, k))
-        out.append(np.append(obs, r))
-        k += 1
-        if term or trunc:
-            break
-    np.testing.assert_allclose(np.array(out), a, rtol=1e-7, atol=1e-7)
+    _, info = rollout(env, 5, pol)
+    u = env.unwrapped
+    cmds = np.repeat(info["command_N_history"], u.n_sub)
+    nd = int(round(u.actuator["delay_s"] / u.system.dt))
+    a = 1.0 - np.exp(-u.system.dt / u.actuator["lag_s"])
+    f, ref = 0.0, []
+    for c in np.concatenate([np.zeros(nd), cmds])[: len(cmds)]:
+        f += a * (c - f)
+        ref.append(f)
+    assert np.array_equal(info["actuator_force_N_history"], np.array(ref))

@@ -65,7 +65,7 @@ def test_residual_wrapper_adds_scaled_correction_and_checks_input():
     _, _, _, _, info = env.step(np.array([0.5], np.float32))
     assert info["feedforward_action"] == u_ff and info["residual_action"] == 0.5
     # the env received u_ff + 0.3 * 0.5 (as float32), the actuator's command
-    assert env.unwrapped._act_state["delay_buf"].max() == pytest.approx(100 * np.float32(u_ff + 0.15), rel=1e-6)
+    assert env.unwrapped.sim.actuators.buf.max() == pytest.approx(100 * np.float32(u_ff + 0.15), rel=1e-6)
     env.step(np.array([3.0], np.float32))
     assert env.step(np.array([0.0], np.float32))[4]["residual_clipped"] == 1
     with pytest.raises(ValueError, match="residual action must be one finite number"):
@@ -156,7 +156,7 @@ def test_resume_without_schedule_and_missing_files_are_reported(tmp_path, capsys
     d.mkdir()
     import shutil
 
-    shutil.copy(reg.Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "model.zip", d / "model.zip")
-    shutil.copy(reg.Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "config.yaml", d / "config.yaml")
+    for f in ("model.policy.pt", "model.json", "model.norm.npz", "config.yaml"):
+        shutil.copy(reg.Path(__file__).resolve().parents[1] / "agents" / "pretrained" / f, d / f)
     with pytest.raises(FileNotFoundError, match="needs feedforward_schedule.npz beside it"):
         SB3Controller(d / "model.zip")

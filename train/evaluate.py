@@ -14,7 +14,6 @@ itself from reaching it). Controllers with a ``fit`` step (feedforward) are fitt
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_env.io import savefig, write_json, write_text  # through a temporary file and a rename
 
 FIT_SEED = 1000
 
@@ -51,13 +51,14 @@ def _episode_figures(ep: dict) -> dict:
 
 
 def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0", speeds=(200, 250, 300, 325),
-             track_classes=(1, 3, 6), episodes: int = 1, seed: int = 0, env_kwargs: dict | None = None) -> dict:
+             track_classes=(1, 3, 6), episodes: int = 1, seed: int = 0, env_kwargs: dict | None = None,
+             trust_pickle: bool = False) -> dict:
     from agents import PassiveController, make_controller
     from agents.evaluate_episode import run_episode
 
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
-    trained_kw = make_controller(controller_name).env_options()
+    trained_kw = make_controller(controller_name, trust_pickle).env_options()
     rows, traces = [], {}
     for speed in speeds:
         for cls in classes:
@@ -67,7 +68,7 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
                 env = gym.make(env_id, **kw)
-                ctrl = make_controller(controller_name).fit(env, seed=FIT_SEED)
+                ctrl = make_controller(controller_name, trust_pickle).fit(env, seed=FIT_SEED)
                 pas, con = [], []
                 for e in range(episodes):
                     ep_p = run_episode(env, PassiveController(), seed + e)
@@ -111,9 +112,9 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p_json, p_csv = out / "evaluation.json", out / "evaluation.csv"
-    p_json.write_text(json.dumps(res, indent=2))
+    write_json(p_json, res)
     keys = list(res["rows"][0])
-    p_csv.write_text("\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in res["rows"]]) + "\n")
+    write_text(p_csv, "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in res["rows"]]) + "\n")
     (speed, cls), (ep_p, ep_c) = next(iter(traces.items()))
     fig, ax = plt.subplots(figsize=(9, 3.5))
     xa, xb = ep_p["section"]
@@ -126,7 +127,7 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     p1 = out / "contact_force.png"
-    fig.savefig(p1, dpi=100)
+    savefig(fig, p1, dpi=100)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for cls_ in sorted({r["track_class"] for r in res["rows"]}, key=str):
@@ -138,6 +139,6 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     p2 = out / "reduction_vs_speed.png"
-    fig.savefig(p2, dpi=100)
+    savefig(fig, p2, dpi=100)
     plt.close(fig)
     return [p_json, p_csv, p1, p2]

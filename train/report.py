@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cpvt_env.io import write_text
+
 from .evaluate import evaluate, write
 
 
@@ -48,7 +50,7 @@ def main() -> None:
                          f"{r['actuator_hf_rms_N']:.1f} | {r['saturation_pct']:.1f} | "
                          f"{r['command_saturation_pct']:.1f} | {r['loss_pct']:.2f} |")
         figs += [f"![{label}: contact force, passive and controlled]({sub.name}/contact_force.png)", ""]
-    (out / "report.md").write_text("\n".join(lines + [""] + figs))
+    write_text(out / "report.md", "\n".join(lines + [""] + figs))
     print(f"wrote {out / 'report.md'}")
 
 

@@ -1,27 +1,54 @@
 """``cpvt train``: stable-baselines3 training from an rl-zoo3-style YAML config
 (``configs/train/<algo>_<env>.yaml``).
 
-Writes to ``--out``: ``config.yaml`` (the resolved config and the command's
-arguments; written first), ``feedforward_schedule.npz`` (with a ``residual``
-section: the ILC schedule, fitted before training), ``model.zip``,
-``vecnormalize.pkl`` (observation statistics, when normalised),
-``checkpoints/``, ``eval/`` (EvalCallback logs and the best model) and
-TensorBoard logs in ``tb/`` when tensorboard is installed.
-Episode metrics reach the logs through ``Monitor(info_keywords=...)``.
-``--resume DIR`` continues from the model and statistics saved in DIR.
+Everything is checked before anything is written: the config, the
+hyperparameters against the SB3 algorithm's constructor (by building the model
+once on one env, which also checks ``policy_kwargs`` and the env options), the
+output directory (writable, not another run's, locked against a second command).
+
+Writes to ``--out`` (every file through a temporary file and a rename):
+``config.yaml`` (the resolved config and the command's arguments),
+``feedforward_schedule.npz`` (with a ``residual`` section: the ILC schedule,
+fitted before training), the final model ``model.zip`` (SB3's pickle format)
+with its safe form beside it (``model.policy.pt``, ``model.json``,
+``model.norm.npz``: see ``agents/safe_model.py``), ``vecnormalize.pkl``
+(SB3's pickle of the statistics, for SB3 users), ``checkpoints/`` and ``eval/``
+(EvalCallback logs and the best model, also in the safe form) and TensorBoard
+logs in ``tb/`` when tensorboard is installed. Episode metrics reach the logs
+through ``Monitor(info_keywords=...)``.
+
+A checkpoint ``checkpoints/rl_model_N_steps.*`` is complete once its
+``.complete.json`` exists (written last). It holds the model (zip and safe
+form), the normalisation statistics, ``.train.pt`` (optimiser states, step and
+update counters, torch and action-space RNG states; ``torch.load(weights_only=True)``),
+``.rng.npz`` (numpy's and Python's global RNG states) and, with
+``save_replay_buffer: true``, ``.replay.npz`` (the replay buffer).
+``--resume RUN_DIR`` rebuilds the model from the config and restores the latest
+complete checkpoint (no pickle is read), then trains up to the total
+``--timesteps`` (default: the config's ``n_timesteps``). What is not restored:
+the envs' mid-episode state. The resumed run starts a fresh episode at the
+checkpoint, so after it the run differs from an uninterrupted one of the same
+seed (up to the checkpoint the two are identical; ``tests/test_hardening.py``).
 """
 
 from __future__ import annotations
 
+import copy
 import importlib.util
+import inspect
+import json
+import random
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 import yaml
 
 import cpvt_env  # noqa: F401  (registers the ids)
 from cpvt_env.config import load_config
-from cpvt_env.errors import ConfigError
+from cpvt_env.errors import ConfigError, CpvtError, InputError
+from cpvt_env.io import atomic_path, prepare_out_dir, torch_save, write_json, write_npz, write_text
 
 ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
@@ -49,7 +76,8 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
 
     sched = FeedforwardSchedule.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kw), res["speeds_kmh"],
                                          seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
-    sched.save(path)
+    with atomic_path(path, ".npz") as tmp:
+        sched.save(tmp)
     return path
 
 
@@ -97,32 +125,287 @@ def _check_before_training(cfg: dict, src: str, resume: str | None):
     return noise
 
 
-def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "runs/train",
-          resume: str | None = None, progress: bool = True) -> Path:
+# constructor arguments train() sets itself
+RESERVED_HP = ("policy", "env", "seed", "device", "verbose", "tensorboard_log", "policy_kwargs", "_init_setup_model")
+# keys of the resumed run's config that must match (they shape the network, the env or the normalisation)
+RESUME_KEYS = ("algo", "env_id", "env_kwargs", "policy", "policy_kwargs", "normalize_obs", "residual", "n_envs")
+
+
+def _hyperparams(cfg: dict, src: str, noise, n_act: int) -> dict:
+    """The algorithm's keyword arguments, names checked against its constructor's signature."""
     import stable_baselines3 as sb3
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+
+    Algo = getattr(sb3, ALGOS[cfg["algo"]])
+    allowed = set(inspect.signature(Algo.__init__).parameters) - {"self"}
+    hp = {k: v for k, v in cfg["hyperparams"].items() if k not in ("noise_type", "noise_std")}
+    for k in hp:
+        if k in RESERVED_HP:
+            raise ConfigError(f"{src}: hyperparams.{k}: set by cpvt train itself (use the config's own key or --{k})")
+        if k not in allowed:
+            raise ConfigError(f"{src}: hyperparams.{k}: not an argument of {Algo.__name__} "
+                              f"(allowed: {', '.join(sorted(allowed - set(RESERVED_HP)))})")
+    if noise is not None:
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+        noise_cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+        hp["action_noise"] = noise_cls[noise[0]](np.zeros(n_act), noise[1] * np.ones(n_act))
+    return hp
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
+
+
+def _dry_run(cfg: dict, src: str, noise) -> None:
+    """Builds the env once (every env option) and the model once on it (hyperparameters,
+    policy_kwargs), before anything is written; one-line ConfigErrors."""
+    import gymnasium as gym
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    try:
+        env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    except (ValueError, TypeError, CpvtError) as exc:
+        raise ConfigError(f"{src}: env_kwargs: {exc}") from None
+    except gym.error.Error as exc:
+        raise ConfigError(f"{src}: env_id: {exc}") from None
+    if cfg.get("residual"):  # the policy sees one more element (the feedforward command)
+        from gymnasium import spaces
+
+        lo, hi = env.observation_space.low, env.observation_space.high
+        env = gym.wrappers.TransformObservation(
+            env, lambda o: np.append(o, 0.0).astype(np.float32),
+            spaces.Box(np.append(lo, -1.0).astype(np.float32), np.append(hi, 1.0).astype(np.float32)))
+    hp = _hyperparams(cfg, src, noise, env.action_space.shape[0])
+    Algo = getattr(sb3, ALGOS[cfg["algo"]])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = Algo(cfg["policy"], DummyVecEnv([lambda: env]), device="cpu", verbose=0,
+                         policy_kwargs=copy.deepcopy(cfg["policy_kwargs"]) or None, **hp)
+    except Exception as exc:  # noqa: BLE001 - SB3 raises TypeError, ValueError, AssertionError, KeyError ...
+        raise ConfigError(f"{src}: hyperparams/policy_kwargs/policy rejected by {Algo.__name__} "
+                          f"({_one_line(exc)})") from None
+    del model
+    env.close()
+
+
+# ----------------------------------------------------------------------------- checkpoints
+CHECKPOINT_GLOB = "rl_model_*_steps.complete.json"
+
+
+def checkpoint_stem(ck_dir: Path, steps: int) -> Path:
+    return Path(ck_dir) / f"rl_model_{steps}_steps"
+
+
+def latest_checkpoint(run_dir) -> Path | None:
+    """The stem of the newest complete checkpoint in ``run_dir/checkpoints`` (or None)."""
+    found = []
+    for marker in (Path(run_dir) / "checkpoints").glob(CHECKPOINT_GLOB):
+        try:
+            steps = int(marker.name.split("_")[2])
+            info = json.loads(marker.read_text())
+        except (ValueError, IndexError, OSError):
+            continue
+        stem = marker.with_name(marker.name[: -len(".complete.json")])
+        if all((stem.parent / f).is_file() for f in info.get("files", ())):
+            found.append((steps, stem))
+    return max(found)[1] if found else None
+
+
+def _get(obj, dotted: str):
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def save_checkpoint(model, venv, stem: Path, save_replay: bool) -> Path:
+    """A complete, resumable checkpoint (see the module docstring); the marker is written last."""
+    from agents.safe_model import save_safe
+
     from stable_baselines3.common.vec_env import VecNormalize
 
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    vn = venv if isinstance(venv, VecNormalize) else None
+    files = []
+    with atomic_path(stem.with_name(stem.name + ".zip"), ".zip") as tmp:
+        model.save(str(tmp))
+    files.append(stem.name + ".zip")
+    files += [p.name for p in save_safe(model, stem, vn).values() if p.is_file()]
+    state_names, tensor_names = model._get_torch_save_params()
+    state = {"format": "cpvt-train-state", "num_timesteps": int(model.num_timesteps),
+             "n_updates": int(getattr(model, "_n_updates", 0)), "episode_num": int(getattr(model, "_episode_num", 0)),
+             "state_dicts": {n: _get(model, n).state_dict() for n in state_names if n != "policy"},
+             "tensors": {n: _get(model, n).detach().clone() for n in tensor_names},
+             "torch_rng": __import__("torch").get_rng_state(),
+             "action_space_rng": model.action_space.np_random.bit_generator.state}
+    torch_save(state, stem.with_name(stem.name + ".train.pt"))
+    np_state = np.random.get_state()
+    py_state = random.getstate()
+    noise = getattr(model, "action_noise", None)
+    extra = {"noise_prev": np.asarray(noise.noise_prev)} if noise is not None and hasattr(noise, "noise_prev") else {}
+    write_npz(stem.with_name(stem.name + ".rng.npz"), np_keys=np_state[1], np_pos=np.array(np_state[2]),
+              np_has_gauss=np.array(np_state[3]), np_gauss=np.array(np_state[4]),
+              py_version=np.array(py_state[0]), py_state=np.array(py_state[1], np.uint64),
+              py_gauss=np.array(np.nan if py_state[2] is None else py_state[2]), **extra)
+    files += [stem.name + ".train.pt", stem.name + ".rng.npz"]
+    rb = getattr(model, "replay_buffer", None)
+    if save_replay and rb is not None:
+        arrays = {k: getattr(rb, k) for k in ("observations", "next_observations", "actions", "rewards", "dones",
+                                              "timeouts") if getattr(rb, k, None) is not None}
+        write_npz(stem.with_name(stem.name + ".replay.npz"), pos=np.array(rb.pos), full=np.array(rb.full), **arrays)
+        files.append(stem.name + ".replay.npz")
+    write_json(stem.with_name(stem.name + ".complete.json"),
+               {"num_timesteps": int(model.num_timesteps), "files": files, "replay_buffer": save_replay and rb is not None})
+    return stem
+
+
+def restore_checkpoint(model, venv, stem: Path) -> None:
+    """Sets a freshly built model (and its VecNormalize) to the checkpoint's state; no pickle is read."""
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.safe_model import apply_norm, load_norm, safe_files
+
+    where = stem.with_name(stem.name + ".train.pt")
+    try:
+        blob = torch.load(safe_files(stem)["policy"], map_location="cpu", weights_only=True)
+        model.policy.load_state_dict(blob["state_dict"], strict=True)
+        state = torch.load(where, map_location="cpu", weights_only=True)
+        for n, sd in state["state_dicts"].items():
+            _get(model, n).load_state_dict(sd)
+        for n, t in state["tensors"].items():
+            with torch.no_grad():
+                _get(model, n).copy_(t)
+    except Exception as exc:  # noqa: BLE001 - damaged or foreign checkpoint files
+        raise InputError(f"--resume: checkpoint {stem.name} cannot be restored ({_one_line(exc)})") from None
+    model.num_timesteps = state["num_timesteps"]
+    model._n_updates = state["n_updates"]
+    model._episode_num = state["episode_num"]
+    torch.set_rng_state(state["torch_rng"])
+    model.action_space.np_random.bit_generator.state = state["action_space_rng"]
+    with np.load(stem.with_name(stem.name + ".rng.npz"), allow_pickle=False) as d:
+        np.random.set_state(("MT19937", d["np_keys"], int(d["np_pos"]), int(d["np_has_gauss"]), float(d["np_gauss"])))
+        g = float(d["py_gauss"])
+        random.setstate((int(d["py_version"]), tuple(int(x) for x in d["py_state"]), None if np.isnan(g) else g))
+        if "noise_prev" in d.files and getattr(model, "action_noise", None) is not None:
+            model.action_noise.noise_prev = d["noise_prev"].copy()
+    if isinstance(venv, VecNormalize):
+        apply_norm(venv, load_norm(safe_files(stem)["norm"]))
+    rp = stem.with_name(stem.name + ".replay.npz")
+    rb = getattr(model, "replay_buffer", None)
+    if rb is not None and rp.is_file():
+        with np.load(rp, allow_pickle=False) as d:
+            for k in d.files:
+                if k not in ("pos", "full"):
+                    if getattr(rb, k).shape != d[k].shape:
+                        raise InputError(f"--resume: {rp.name}: {k} has shape {d[k].shape}, the buffer "
+                                         f"{getattr(rb, k).shape} (buffer_size changed?)")
+                    getattr(rb, k)[...] = d[k]
+            rb.pos, rb.full = int(d["pos"]), bool(d["full"])
+
+
+def _callbacks(cfg, out_dir: Path, venv, eval_env, n_envs: int):
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+    from agents.safe_model import save_safe
+
+    class SafeCheckpoint(BaseCallback):
+        def __init__(self, freq: int):
+            super().__init__()
+            self.freq, self.last = freq, None
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if self.last is None:
+                self.last = (n - n_envs) // self.freq
+            if n // self.freq > self.last:
+                self.last = n // self.freq
+                save_checkpoint(self.model, venv, checkpoint_stem(out_dir / "checkpoints", n),
+                                cfg["save_replay_buffer"])
+            return True
+
+    class SaveBest(BaseCallback):
+        def _on_step(self) -> bool:
+            (out_dir / "eval").mkdir(parents=True, exist_ok=True)
+            with atomic_path(out_dir / "eval" / "best_model.zip", ".zip") as tmp:
+                self.model.save(str(tmp))
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            save_safe(self.model, out_dir / "eval" / "best_model", venv if isinstance(venv, VecNormalize) else None)
+            return True
+
+    return [SafeCheckpoint(cfg["checkpoint_freq"]),
+            EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
+                         callback_on_new_best=SaveBest(), log_path=str(out_dir / "eval"), deterministic=True)]
+
+
+def _plain(v):
+    """A config value as config.yaml stores it (tuples as lists ...), for comparisons."""
+    return yaml.safe_load(yaml.safe_dump(v))
+
+
+def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
+    if not resume.is_dir():
+        raise ConfigError(f"--resume {resume}: not a directory")
+    stem = latest_checkpoint(resume)
+    if stem is None:
+        raise ConfigError(f"--resume {resume}: no complete checkpoint in {resume / 'checkpoints'} "
+                          f"({CHECKPOINT_GLOB} with its files)")
+    old_cfg_path = resume / "config.yaml"
+    if old_cfg_path.is_file():
+        from cpvt_env.config import read_yaml_file
+
+        old = read_yaml_file(old_cfg_path) or {}
+        for k in RESUME_KEYS:
+            if k in old and _plain(old.get(k)) != _plain(cfg.get(k)):
+                raise ConfigError(f"{src}: {k} differs from the resumed run's ({old_cfg_path}); "
+                                  "resume with the same config")
+    return stem
+
+
+def train(config: str, timesteps: int | None = None, seed: int = 0, out: str | None = None,
+          resume: str | None = None, progress: bool = True, overwrite: bool = False) -> Path:
+    """Checks everything, then trains (see the module docstring); returns the final model's path."""
     cfg = load_config("train", config)
     src = cfg.get("_source", config)
     noise = _check_before_training(cfg, src, resume)
-    out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    resume_dir = Path(resume) if resume else None
+    stem = _check_resume(cfg, src, resume_dir) if resume_dir is not None else None
+    out_dir = Path(out) if out is not None else (resume_dir or Path("runs/train"))
+    in_place = resume_dir is not None and out_dir.resolve() == resume_dir.resolve()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # EN 50119 speed warnings inside the speed range are known
+        _dry_run(cfg, src, noise)
     n_total = int(timesteps or cfg["n_timesteps"])
-    resolved = dict(cfg, n_timesteps=n_total, seed=seed, resumed_from=resume)
-    resolved.pop("_source", None)
-    # written first, so checkpoints can be evaluated while the run goes on
-    (out_dir / "config.yaml").write_text(yaml.safe_dump({"config": config, **resolved}, sort_keys=False))
+    lock = prepare_out_dir(out_dir, "train", overwrite=overwrite, resume=in_place)
+    try:
+        resolved = dict(cfg, n_timesteps=n_total, seed=seed, resumed_from=str(stem) if stem else None)
+        resolved.pop("_source", None)
+        # written before training, so checkpoints can be evaluated while the run goes on
+        write_text(out_dir / "config.yaml", yaml.safe_dump({"config": config, **resolved}, sort_keys=False))
+        lock.commit()  # from here on the directory holds this run (its checkpoints can be resumed)
+        return _train(cfg, src, out_dir, n_total, seed, stem, resume_dir, noise, progress)
+    finally:
+        lock.release()
+
+
+def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, noise, progress: bool) -> Path:
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.safe_model import save_safe
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # EN 50119 speed warnings inside the speed range are known
         schedule = None
         if cfg.get("residual"):
             schedule = out_dir / SCHEDULE_FILE
-            if resume:
-                import shutil
-
-                if (Path(resume) / SCHEDULE_FILE).resolve() != schedule.resolve():
-                    shutil.copyfile(Path(resume) / SCHEDULE_FILE, schedule)
+            if resume_dir is not None:
+                if (resume_dir / SCHEDULE_FILE).resolve() != schedule.resolve():
+                    with atomic_path(schedule) as tmp:
+                        tmp.write_bytes((resume_dir / SCHEDULE_FILE).read_bytes())
             else:
                 try:
                     fit_schedule(cfg, schedule, progress)
@@ -134,40 +417,33 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str = "
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"{src}: env_kwargs: {exc}") from None
         if cfg["normalize_obs"]:
-            if resume:
-                venv = VecNormalize.load(str(Path(resume) / "vecnormalize.pkl"), venv)
-            else:
-                venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
             eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
-            eval_env.obs_rms = venv.obs_rms
         Algo = getattr(sb3, ALGOS[cfg["algo"]])
         tb = str(out_dir / "tb") if importlib.util.find_spec("tensorboard") else None
-        if resume:
-            model = Algo.load(str(Path(resume) / "model.zip"), env=venv, device="cpu", tensorboard_log=tb)
-        else:
-            hp = {k: v for k, v in cfg["hyperparams"].items() if k not in ("noise_type", "noise_std")}
-            if noise is not None:
-                import numpy as np
-                from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-
-                noise_cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
-                n_act = venv.action_space.shape[0]
-                hp["action_noise"] = noise_cls[noise[0]](np.zeros(n_act), noise[1] * np.ones(n_act))
-            model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb,
-                         policy_kwargs=cfg["policy_kwargs"] or None, **hp)
-        n_envs = venv.num_envs
-        callbacks = [
-            CheckpointCallback(max(cfg["checkpoint_freq"] // n_envs, 1), str(out_dir / "checkpoints"),
-                               save_vecnormalize=True),
-            EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
-                         best_model_save_path=str(out_dir / "eval"), log_path=str(out_dir / "eval"), deterministic=True),
-        ]
-        show = progress and importlib.util.find_spec("rich") is not None
-        model.learn(total_timesteps=n_total, callback=callbacks, progress_bar=show,
-                    reset_num_timesteps=resume is None)
-        model.save(str(out_dir / "model.zip"))
+        hp = _hyperparams(cfg, src, noise, venv.action_space.shape[0])
+        model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb,
+                     policy_kwargs=copy.deepcopy(cfg["policy_kwargs"]) or None, **hp)
+        if stem is not None:
+            restore_checkpoint(model, venv, stem)
         if cfg["normalize_obs"]:
-            venv.save(str(out_dir / "vecnormalize.pkl"))
+            eval_env.obs_rms = venv.obs_rms
+        n_envs = venv.num_envs
+        show = progress and importlib.util.find_spec("rich") is not None
+        remaining = n_total - model.num_timesteps
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=_callbacks(cfg, out_dir, venv, eval_env, n_envs),
+                        progress_bar=show, reset_num_timesteps=stem is None)
+        ck = checkpoint_stem(out_dir / "checkpoints", model.num_timesteps)
+        if not (ck.parent / (ck.name + ".complete.json")).is_file():
+            save_checkpoint(model, venv, ck, cfg["save_replay_buffer"])  # the final state, resumable
+        with atomic_path(out_dir / "model.zip", ".zip") as tmp:
+            model.save(str(tmp))
+        vn = venv if cfg["normalize_obs"] else None
+        if vn is not None:
+            with atomic_path(out_dir / "vecnormalize.pkl") as tmp:
+                venv.save(str(tmp))
+        save_safe(model, out_dir / "model", vn)
         venv.close()
         eval_env.close()
     return out_dir / "model.zip"

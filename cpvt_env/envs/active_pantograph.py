@@ -103,8 +103,23 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..errors import SimulationError
-from ..simulation import Simulation, default_section, get_system, resolve_configs
+from ..errors import InputError, SimulationError
+from ..simulation import ActuatorSpec, Simulation, check_train_fits, default_section, get_system, resolve_configs
+from .observation import FORCE_ERROR, ObservationLayout
+
+RESET_OPTIONS = frozenset({"speed_kmh"})  # keys reset(options=...) takes
+
+
+def run_out_steps(filter_cfg: dict, dt: float, rel_tol: float = 1e-6) -> int:
+    """Physics steps of passive run-out after the controlled section: the time in which the
+    slowest mode of the analysis low-pass (Butterworth, ``cutoff_Hz``, ``order``) decays to
+    ``rel_tol``. The zero-phase filter's backward pass starts at the end of the run, so its
+    start transient has decayed by that factor at the section's end; the env's final
+    metrics then agree with a run to the end of the line (``cpvt simulate``) within the
+    tolerance tested in tests/test_env.py. At 20 Hz, 4th order: 0.29 s."""
+    n = int(filter_cfg["order"])
+    sigma = 2.0 * math.pi * float(filter_cfg["cutoff_Hz"]) * math.sin(math.pi / (2 * n))  # 1/s
+    return int(math.ceil(math.log(1.0 / rel_tol) / sigma / dt))
 
 OBS_BOUND = 100.0
 ACTUATOR_PRESETS = {
@@ -112,7 +127,7 @@ ACTUATOR_PRESETS = {
     "ideal": {"max_force_N": 100.0, "lag_s": 0.0, "delay_s": 0.0, "sensor_noise_N": 0.0},
     "harsh": {"max_force_N": 50.0, "lag_s": 0.020, "delay_s": 0.010, "sensor_noise_N": 5.0},
 }
-F_SCALE = 100.0
+F_SCALE = FORCE_ERROR.scale  # N
 
 
 class ActivePantographEnv(gym.Env):
@@ -130,8 +145,13 @@ class ActivePantographEnv(gym.Env):
                  reward_filter_hz=None,
                  first_span=None, last_span=None, preview_m=(), section_progress=False, position_error_m=0.0,
                  catenary_perturbation=None, final_metrics=True, vehicle=None,
-                 track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), render_mode=None):
+                 track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), pantographs=1, spacing_m=200.0,
+                 controlled_pantograph="leading", render_mode=None):
         super().__init__()
+        # every option through one validation layer (cpvt_env/envs/options.py) before anything is built
+        from .options import validate_env_options
+
+        validate_env_options({k: v for k, v in locals().items() if k not in ("self", "__class__")})
         if actuator not in ACTUATOR_PRESETS:
             raise ValueError(f"actuator must be one of {', '.join(ACTUATOR_PRESETS)}, got {actuator!r}")
         act = dict(ACTUATOR_PRESETS[actuator])
@@ -146,7 +166,14 @@ class ActivePantographEnv(gym.Env):
         if first_span is not None or last_span is not None:
             sim_cfg = dict(sim_cfg, analysis={"first_span": first_span, "last_span": last_span})
         self.sim_cfg = sim_cfg
-        self.system = get_system(self.cat_cfg, self.pan_cfg, sim_cfg)
+        if controlled_pantograph not in ("leading", "trailing"):
+            raise ValueError(f"controlled_pantograph must be 'leading' or 'trailing', got {controlled_pantograph!r}")
+        if vehicle is not None and pantographs != 1:
+            raise ValueError("pantographs: the CPVT id carries one pantograph (several run on the CP id)")
+        self.pantographs, self.spacing_m = pantographs, spacing_m if pantographs != 1 else 0.0
+        self.system = get_system(self.cat_cfg, self.pan_cfg, sim_cfg, pantographs, self.spacing_m)
+        self._ctrl = 0 if controlled_pantograph == "leading" else self.system.n_pantographs - 1
+        self.controlled_pantograph = controlled_pantograph
         self.section = default_section(self.system)
         dt = self.system.dt
         n_sub = control_hz and round(1.0 / (control_hz * dt))
@@ -189,8 +216,12 @@ class ActivePantographEnv(gym.Env):
         if not isinstance(section_progress, (bool, np.bool_)):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
-        n_obs = 9 + len(self.preview_m) + self.section_progress
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float32)
+        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
+        self._run_out_steps = run_out_steps(self.sim_cfg["filter"], self.system.dt)
+        v_max = max(speed_kmh) if isinstance(speed_kmh, (tuple, list)) else speed_kmh
+        self._run_out_m_max = self._run_out_steps * self.system.dt * float(v_max) / 3.6
+        self._check_line_length(self.system)
         self._span = self.cat_cfg["spans"]["length_m"]
         self._runin_cache: dict = {}
         self._target_cache: dict = {}
@@ -201,6 +232,7 @@ class ActivePantographEnv(gym.Env):
             e = np.array([self.system.static_flexibility(x_mid + xi) for xi in xs])
             self._elasticity = (xs, e, e.mean())
         self.sim = None
+        self._pending_run_out = 0
 
     # ------------------------------------------------------------------
     def _draw_speed(self) -> float:
@@ -209,20 +241,36 @@ class ActivePantographEnv(gym.Env):
             return float(self.np_random.uniform(s[0], s[1]))
         return float(s)
 
+    def _check_line_length(self, system) -> None:
+        """Refuse a line too short for the pantographs (the run-out included)."""
+        run_out_m = self._run_out_m_max
+        try:
+            check_train_fits(system, self.section, run_out_m)
+        except InputError as exc:
+            raise ValueError(f"spacing_m: {exc}") from None
+
+    def _actuator_spec(self) -> ActuatorSpec:
+        lag = self.actuator["lag_s"]
+        return ActuatorSpec(dof=self.system.stage_dof(self._ctrl, self.actuator_stage),
+                            delay_steps=int(round(self.actuator["delay_s"] / self.system.dt)), lag_s=lag)
+
+    def _steps_to(self, sim, x_m: float) -> int:
+        """Physics steps until the controlled pantograph reaches ``x_m``."""
+        off = float(self.system.contacts[1][self._ctrl])
+        return int(math.floor((x_m - off - sim.x0) / (sim.speed_ms * self.system.dt)))
+
     def _new_simulation(self, speed_kmh: float):
-        """A simulation at the start of the controlled section, and the body's static position."""
+        """A simulation for the episode and the physics steps of run-in it still needs to
+        reach the controlled section: 0 when restored from a cached run-in (deterministic
+        configuration: CP, fixed speed, nominal catenary)."""
         if self.vehicle is None:
             key = round(speed_kmh, 9)
-            sim = Simulation(self.system, speed_kmh)
-            if key in self._runin_cache:
-                snap, up0 = self._runin_cache[key]
-                sim.restore(snap)
-                return sim, up0
-            up0 = sim.state.up.copy()
-            sim.advance(int(math.floor((self.section[0] - sim.x0) / (sim.speed_ms * self.system.dt))))
-            if not isinstance(self.speed_spec, (tuple, list)) and not self.perturbation:  # deterministic: cache
-                self._runin_cache[key] = (sim.snapshot(), up0)
-            return sim, up0
+            cached = self._runin_cache.get(key)
+            if cached is not None:
+                sim, snap = cached
+                return sim.restored_copy(snap), 0
+            sim = Simulation(self.system, speed_kmh, actuators=[self._actuator_spec()])
+            return sim, self._steps_to(sim, self.section[0])
         from ..config import load_config
         from ..cpvt import CPVTSimulation, VehicleTrackSystem
 
@@ -234,10 +282,14 @@ class ActivePantographEnv(gym.Env):
         x0 = self.sim_cfg["start_offset_m"]
         vt = VehicleTrackSystem(veh, trk, self.sim_cfg, x0, self.system.cat.x[-1], cls, None, seed,
                                 panto_static_N=self.pan_cfg["static_uplift_N"])
-        sim = CPVTSimulation(self.system, vt, speed_kmh, x0)
-        up0 = sim.state.up.copy()
-        sim.advance(int(math.floor((self.section[0] - x0) / (sim.speed_ms * self.system.dt))))
-        return sim, up0
+        sim = CPVTSimulation(self.system, vt, speed_kmh, x0, actuators=[self._actuator_spec()])
+        return sim, self._steps_to(sim, self.section[0])
+
+    def _cache_runin(self) -> None:
+        """After the run-in of a deterministic configuration: keep it for later resets."""
+        if (self.vehicle is None and not isinstance(self.speed_spec, (tuple, list)) and not self.perturbation
+                and round(self.speed_kmh, 9) not in self._runin_cache):
+            self._runin_cache[round(self.speed_kmh, 9)] = (self.sim, self.sim.snapshot())
 
     def _target(self, speed_kmh: float) -> float:
         t = self.target_spec
@@ -249,11 +301,12 @@ class ActivePantographEnv(gym.Env):
             return 0.00047 * speed_kmh**2 + 90.0
         if t == "passive_mean":
             key = round(speed_kmh, 6)
-            if key not in self._target_cache:
-                from ..simulation import simulate
-
-                self._target_cache[key] = simulate(self.cat_cfg, self.pan_cfg, speed_kmh,
-                                                   simulation=self.sim_cfg).metrics["mean_N"]
+            if key not in self._target_cache:  # a passive CP run of the same line and pantographs
+                sysm = get_system(self.cat_cfg, self.pan_cfg, self.sim_cfg, self.pantographs, self.spacing_m)
+                run = Simulation(sysm, speed_kmh)
+                run.run_all()
+                res = run.result(pantograph=self._ctrl)
+                self._target_cache[key] = res.metrics["mean_N"]
             return self._target_cache[key]
         raise ValueError(f"target_force_N must be a number, 'passive_mean', 'static_uplift' or 'en50367', got {t!r}")
 
@@ -283,40 +336,58 @@ class ActivePantographEnv(gym.Env):
         return cfg
 
     def reset(self, *, seed=None, options=None):
+        run_in = self._reset_begin(seed, options)
+        self.sim.advance(run_in)
+        return self._reset_finish()
+
+    def _reset_begin(self, seed, options) -> int:
+        """First part of :meth:`reset`: draws and the episode's simulation. Returns the
+        run-in steps still to integrate (the vector env integrates them batched)."""
         super().reset(seed=seed)
+        opts = dict(options or {})
+        unknown = set(opts) - RESET_OPTIONS
+        if unknown:
+            raise ValueError(f"reset options: unknown {sorted(unknown)}; allowed: {sorted(RESET_OPTIONS)}")
         if self.perturbation:  # a new, non-identical catenary every episode (built, not cached)
-            self.system = get_system(self._perturbed_catenary(), self.pan_cfg, self.sim_cfg)
+            self.system = get_system(self._perturbed_catenary(), self.pan_cfg, self.sim_cfg, self.pantographs,
+                                     self.spacing_m)
             self.section = default_section(self.system)
-        speed = self._draw_speed()
+        if "speed_kmh" in opts:
+            v = opts["speed_kmh"]
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not (math.isfinite(v) and v > 0):
+                raise ValueError(f"reset options: speed_kmh must be a positive number of km/h, got {v!r}")
+            speed = float(v)
+        else:
+            speed = self._draw_speed()
         self.speed_kmh = speed
-        self.sim, self._static_up = self._new_simulation(speed)
-        self.target = self._target(speed)
-        self.f_act = 0.0
+        self.sim, run_in = self._new_simulation(speed)
+        return run_in
+
+    def _reset_finish(self):
+        """Last part of :meth:`reset`, once the run-in is integrated: (obs, info)."""
+        self._cache_runin()
+        self.target = self._target(self.speed_kmh)
         self._noise, self._noise_pos = np.zeros(0), 0
         # error of the measured position along the line: one offset per episode, N(0, position_error_m)
         self._x_err = float(self.np_random.normal(0.0, self.position_error_m)) if self.position_error_m > 0 else 0.0
-        n_delay = int(round(self.actuator["delay_s"] / self.system.dt))
-        self._delay = np.zeros(n_delay)
-        self._delay_pos = 0
-        lag = self.actuator["lag_s"]
-        self._lag_a = 1.0 - math.exp(-self.system.dt / lag) if lag > 0 else 1.0
         self._clipped = 0
-        # CP: the actuator runs inside the compiled loop; CPVT drives its coupled stepper per physics step
-        self._fast = self.vehicle is None
-        self._act_state = {"delay_buf": self._delay, "delay_pos": np.zeros(1, np.int64), "lag_a": self._lag_a,
-                           "stage": self.actuator_stage, "f_act": np.zeros(1)}
-        self._end_step = int(math.floor((self.section[1] - self.sim.x0) / (self.sim.speed_ms * self.system.dt)))
+        self._done = False
+        self._end_step = self._steps_to(self.sim, self.section[1])
         self._start_step = self.sim.steps_done
-        self._act_hist = []
         self._cmd_hist = []  # commanded force per control step (after clipping to the limit), N
         self._forces = []
+        F0 = self.sim.measurements(self._ctrl).contact_force_N
         if self._reward_sos is not None:  # filter state at rest on the current force (no start transient)
-            self._rf_z = self._reward_zi * float(self.sim.state.c_lam[0])
-            self._rf_y = float(self.sim.state.c_lam[0])
+            self._rf_z = self._reward_zi * F0
+            self._rf_y = F0
         return self._obs(), self._info(0.0, {})
 
-    def _measured_force(self) -> float:
-        lam = float(self.sim.state.c_lam[0])
+    @property
+    def f_act(self) -> float:
+        """Actuator force now (after delay and lag), N."""
+        return self.sim.actuator_force(0) if self.sim is not None else 0.0
+
+    def _measured_force(self, lam: float) -> float:
         noise = self.actuator["sensor_noise_N"]
         if noise <= 0:
             return lam
@@ -327,19 +398,18 @@ class ActivePantographEnv(gym.Env):
         return lam + float(self._noise[self._noise_pos - 1])
 
     def _obs(self) -> np.ndarray:
-        st = self.sim.state
-        up, vp = st.up, st.vp
-        bot = up.shape[0] - 1
-        x = st.fs[1] + st.fs[2] * st.fs[0] + self._x_err  # measured position
+        m = self.sim.measurements(self._ctrl)
+        x = m.x_m + self._x_err  # measured position
         ph = 2 * math.pi * (x % self._span) / self._span
-        o = np.empty(self.observation_space.shape[0], np.float32)
-        o[0] = (self._measured_force() - self.target) / F_SCALE
-        o[1] = (up[0] - self._static_up[0]) / 0.05
-        o[2] = vp[0] / 0.5
-        o[3] = (up[bot] - self._static_up[bot]) / 0.05
-        o[4] = vp[bot] / 0.5
-        o[5] = self.f_act / self.actuator["max_force_N"]
-        o[6] = self.speed_kmh / 400.0
+        sc = self.layout.scales
+        o = np.empty(len(self.layout), np.float32)
+        o[0] = (self._measured_force(m.contact_force_N) - self.target) / sc[0]
+        o[1] = m.head_disp_m / sc[1]
+        o[2] = m.head_vel_m_s / sc[2]
+        o[3] = m.frame_disp_m / sc[3]
+        o[4] = m.frame_vel_m_s / sc[4]
+        o[5] = self.f_act / sc[5]
+        o[6] = self.speed_kmh / sc[6]
         o[7] = math.sin(ph)
         o[8] = math.cos(ph)
         if self._elasticity is not None:
@@ -352,66 +422,86 @@ class ActivePantographEnv(gym.Env):
 
     def _info(self, reward: float, terms: dict) -> dict:
         return {"reward_terms": terms, "action_clipped": self._clipped, "actuator_force_N": self.f_act,
-                "speed_kmh": self.speed_kmh, "target_force_N": self.target, "x_m": float(self.sim.state.fs[1]
-                + self.sim.state.fs[2] * self.sim.state.fs[0])}
+                "speed_kmh": self.speed_kmh, "target_force_N": self.target,
+                "x_m": self.sim.measurements(self._ctrl).x_m}
 
     def step(self, action):
+        k0 = self._step_begin(action)
+        try:
+            self.sim.advance(self.n_sub)
+        except SimulationError as exc:
+            return self._step_failed(exc)
+        out = self._step_finish(k0)
+        if self._pending_run_out:
+            try:
+                self.sim.advance(self._pending_run_out)
+            except SimulationError as exc:
+                out[4]["failure"] = str(exc)
+                return out[0], out[1], True, False, out[4]
+            self._complete_metrics(out[4])
+        return out
+
+    def _step_begin(self, action) -> int:
+        """Check the action and set the actuator command; returns the step count before the step."""
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,) or not math.isfinite(a[0]):
+        if self._done:
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset() before step()")
+        a = np.asarray(action)
+        if a.dtype.kind not in "fiu" or a.size != 1:
+            raise ValueError(f"action must be one real number in [-1, 1], got {action!r}")
+        a0 = float(a.reshape(-1)[0])
+        if not math.isfinite(a0):
             raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
-        a0 = float(a[0])
         if abs(a0) > 1.0:
             self._clipped += 1
         cmd = max(-1.0, min(1.0, a0)) * self.actuator["max_force_N"]
-        k0 = self.sim.steps_done
         self._cmd_hist.append(cmd)
-        try:
-            if self._fast:
-                _, lost, fh = self.sim.advance_actuated(self.n_sub, cmd, self._act_state)
-                self.f_act = float(self._act_state["f_act"][0])
-                self._act_hist.extend(fh.tolist())
-            else:
-                lost = 0
-                for _ in range(self.n_sub):
-                    if len(self._delay):
-                        delayed = self._delay[self._delay_pos]
-                        self._delay[self._delay_pos] = cmd
-                        self._delay_pos = (self._delay_pos + 1) % len(self._delay)
-                    else:
-                        delayed = cmd
-                    self.f_act += self._lag_a * (delayed - self.f_act)
-                    self.sim.set_actuator_force(self.f_act, self.actuator_stage)
-                    self.sim.advance(1)
-                    lost += self.sim.state.c_lam[0] == 0.0
-                    self._act_hist.append(self.f_act)
-        except SimulationError as exc:
-            info = self._info(0.0, {})
-            info["failure"] = str(exc)
-            return self._obs_safe(), -10.0, True, False, info
-        F = float(self.sim.state.c_lam[0])
+        self.sim.set_command(cmd)
+        return self.sim.steps_done
+
+    def _step_failed(self, exc: Exception):
+        self._done = True
+        info = self._info(0.0, {})
+        info["failure"] = str(exc)
+        return self._obs_safe(), -10.0, True, False, info
+
+    def _step_finish(self, k0: int):
+        """After the physics steps: (obs, reward, terminated, truncated, info). At the end of the
+        controlled section with ``final_metrics``, ``_pending_run_out`` holds the run-out steps
+        still to integrate before :meth:`_complete_metrics`."""
+        sim = self.sim
+        self._pending_run_out = 0
+        fh = sim.contact_force_history(k0, self._ctrl)
+        lost = bool(np.any(fh == 0.0))
+        F = float(fh[-1])
         self._forces.append(F)
         if self._reward_sos is not None:
-            F = self._filtered_force(self.sim.contact_force_history(k0))
+            F = self._filtered_force(fh)
+        f_act = self.f_act
         terms = {"force": -self.weights["force"] * ((F - self.target) / F_SCALE) ** 2,
-                 "loss": -self.weights["loss"] * float(lost > 0),
-                 "effort": -self.weights["effort"] * (self.f_act / self.actuator["max_force_N"]) ** 2}
+                 "loss": -self.weights["loss"] * float(lost),
+                 "effort": -self.weights["effort"] * (f_act / self.actuator["max_force_N"]) ** 2}
         reward = float(sum(terms.values()))
-        truncated = self.sim.steps_done >= self._end_step
+        truncated = sim.steps_done >= self._end_step
         info = self._info(reward, terms)
         info["reward_force_N"] = F
         obs = self._obs()
         if truncated:  # a scalar for Monitor(info_keywords=...): raw force sigma at the control steps
+            self._done = True
             info["episode_force_std_N"] = float(np.std(self._forces))
         if truncated and self.final_metrics:
-            self.sim.set_actuator_force(0.0, self.actuator_stage)
-            self.sim.advance(self.sim.total_steps - self.sim.steps_done)
-            res = self.sim.result(self.section)
-            info["metrics"] = res.metrics
-            info["actuator_force_N_history"] = np.asarray(self._act_hist)
+            info["actuator_force_N_history"] = sim.actuator_history(self._start_step).copy()
             info["command_N_history"] = np.asarray(self._cmd_hist)
+            # passive run-out, only as long as the zero-phase analysis filter needs (see run_out_steps)
+            sim.switch_off_actuators()
+            self._pending_run_out = min(self._run_out_steps, sim.total_steps - sim.steps_done)
         return obs, reward, False, truncated, info
+
+    def _complete_metrics(self, info: dict) -> None:
+        """After the run-out: the final metrics of the controlled section into ``info``."""
+        self._pending_run_out = 0
+        info["metrics"] = self.sim.result(self.section, pantograph=self._ctrl).metrics
 
     def _filtered_force(self, samples: np.ndarray) -> float:
         """Run the reward's low-pass (one biquad, transposed direct form II) over ``samples`` (N)."""

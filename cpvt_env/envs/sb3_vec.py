@@ -1,0 +1,92 @@
+"""Stable-Baselines3 ``VecEnv`` over the native batched vector env, so that SB3 algorithms
+(and ``cpvt train`` with ``vec_env: batched``) step N envs in one compiled call.
+
+SB3's conventions: ``step_wait`` returns ``(obs, rewards, dones, infos)`` with one info
+dict per env; a finished env is reset at once, its last observation in
+``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` set when the
+episode was cut by the section's end rather than terminated. That is the native
+env's ``AutoresetMode.SAME_STEP``, so no step is lost or repeated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from .vector import ActivePantographVectorEnv
+
+
+def _unbatch_info(infos: dict, i: int) -> dict:
+    """Env ``i``'s info from Gymnasium's vector form (arrays with ``_key`` masks)."""
+    out = {}
+    for k, v in infos.items():
+        if k.startswith("_"):
+            continue
+        mask = infos.get("_" + k)
+        if mask is not None and not mask[i]:
+            continue
+        out[k] = _unbatch_info(v, i) if isinstance(v, dict) else v[i]
+    return out
+
+
+class BatchedVecEnv(VecEnv):
+    """SB3 ``VecEnv`` adapter of :class:`~cpvt_env.envs.vector.ActivePantographVectorEnv`.
+
+    Parameters: ``num_envs``; ``cpvt``: the coupled CPVT env instead of the CP one; every
+    other keyword is an env option. ``seed(s)`` seeds sub-env ``i`` with ``s + i`` at the
+    next reset, as SB3 does.
+    """
+
+    def __init__(self, num_envs: int, cpvt: bool = False, **env_kwargs):
+        from . import ActivePantographCPVTEnv
+
+        self.venv = ActivePantographVectorEnv(num_envs, env_class=ActivePantographCPVTEnv if cpvt else None,
+                                              **env_kwargs)
+        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        self._actions = None
+        self._seed = None
+        self._options = None
+
+    def reset(self):
+        obs, infos = self.venv.reset(seed=self._seed, options=self._options)
+        self._seed = None
+        self.reset_infos = [_unbatch_info(infos, i) for i in range(self.num_envs)]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions).reshape(self.num_envs, -1)
+
+    def step_wait(self):
+        obs, rewards, terms, truncs, infos = self.venv.step(self._actions)
+        dones = terms | truncs
+        out = []
+        for i in range(self.num_envs):
+            if dones[i]:
+                info = _unbatch_info(infos["final_info"], i)
+                info["terminal_observation"] = infos["final_obs"][i]
+                info["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
+            else:
+                info = _unbatch_info(infos, i)
+            out.append(info)
+        return obs, rewards.astype(np.float32), dones, out
+
+    def seed(self, seed=None):
+        self._seed = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self.venv.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name, value, indices=None) -> None:
+        for i in self._get_indices(indices):
+            setattr(self.venv.envs[i], attr_name, value)
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        return [getattr(self.venv.envs[i], method_name)(*method_args, **method_kwargs)
+                for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
