@@ -12,7 +12,8 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q --upgrade pip
 	# torch first, pinned to the CPU build on this machine's disk, so nothing pulls a CUDA build
 	$(VENV)/bin/pip install -q torch==2.13.0
-	$(VENV)/bin/pip install -q -e '.[test]'
+	# test + the optional extras, so their tests run (train: rich, tensorboard; zoo: rl-zoo3; ray; video: moviepy)
+	$(VENV)/bin/pip install -q -e '.[test,train,zoo,ray,video]'
 	touch $(STAMP)
 
 .PHONY: setup demo test bench clean
@@ -21,7 +22,7 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/cpvt validate en50318 --out runs/demo --overwrite
 	$(VENV)/bin/cpvt train --config td3_residual_activepantograph --timesteps 4000 --out runs/demo/train --overwrite
-	$(PY) -m train.report --out runs/demo --model runs/demo/train/model.zip --speeds 250,300
+	$(PY) -m cpvt_train.report --out runs/demo --model runs/demo/train/model.zip --speeds 250,300
 
 test: $(STAMP)
 	$(PY) -m pytest -q

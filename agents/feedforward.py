@@ -17,9 +17,10 @@ import math
 
 import numpy as np
 
+from cpvt_env.envs.observation import FORCE_ERROR, PHASE_COS, PHASE_SIN, SPEED, decode
+
 from .base import Controller
 
-F_SCALE = 100.0
 
 
 class FeedforwardController(Controller):
@@ -35,13 +36,13 @@ class FeedforwardController(Controller):
 
     @staticmethod
     def _phase(obs) -> float:
-        return (math.atan2(float(obs[7]), float(obs[8])) / (2 * math.pi)) % 1.0
+        return (math.atan2(decode(obs, PHASE_SIN), decode(obs, PHASE_COS)) / (2 * math.pi)) % 1.0
 
     def predict(self, obs):
-        speed_ms = float(obs[6]) * 400.0 / 3.6
+        speed_ms = decode(obs, SPEED) / 3.6
         phi = (self._phase(obs) + speed_ms * self.lead_s / self.span_m) % 1.0
         u = np.interp(phi * self.bins, np.arange(self.bins + 1), np.append(self.table, self.table[0]))
-        u -= self.kp * float(obs[0]) * F_SCALE
+        u -= self.kp * decode(obs, FORCE_ERROR)
         return np.array([np.clip(u / self.max_force, -1.0, 1.0)], np.float32)
 
     def fit(self, env, seed: int = 0):
@@ -60,9 +61,9 @@ class FeedforwardController(Controller):
             while True:
                 obs, _, term, trunc, info = env.step(self.predict(obs))
                 k = int(self._phase(obs) * self.bins) % self.bins
-                err_sum[k] += float(obs[0]) * F_SCALE
+                err_sum[k] += decode(obs, FORCE_ERROR)
                 cnt[k] += 1
-                forces.append(float(obs[0]) * F_SCALE)
+                forces.append(decode(obs, FORCE_ERROR))
                 if term or trunc:
                     break
             self.history.append(float(np.std(forces)))
@@ -122,8 +123,8 @@ class FeedforwardSchedule(Controller):
         return (1.0 - w) * self.tables[j] + w * self.tables[j + 1]
 
     def command_N(self, obs) -> float:
-        """Feedforward force (N) for ``obs`` (speed from obs[6], phase from obs[7:9])."""
-        speed_kmh = float(obs[6]) * 400.0
+        """Feedforward force (N) for ``obs`` (speed and span phase, decoded with the env's layout)."""
+        speed_kmh = decode(obs, SPEED)
         if speed_kmh != self._row_speed:
             self._row, self._row_speed = self.table_at(speed_kmh).tolist(), speed_kmh
         row = self._row

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpvt_env.envs.observation import FORCE_ERROR, decode
+
 from .base import Controller
 
-F_SCALE = 100.0  # N, the env's observation scale of the force error
 
 
 class PIDController(Controller):
@@ -39,7 +40,7 @@ class PIDController(Controller):
         return self
 
     def predict(self, obs):
-        e = float(obs[0]) * F_SCALE
+        e = decode(obs, FORCE_ERROR)
         self._i += e * self.dt
         if self._e_prev is not None and self.kd:
             a = self.dt / (self.tau_d + self.dt)

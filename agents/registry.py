@@ -36,7 +36,39 @@ def make_controller(name: str, trust_pickle: bool = False):
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
                                     "(agents/pretrained/README.md says how to rebuild it)")
         return SB3Controller(PRETRAINED)  # never a pickle
+    if Path(name).is_dir():
+        model, zoo = resolve_model_dir(Path(name))
+        return SB3Controller(model, trust_pickle=trust_pickle, zoo_params=zoo)
     if name.endswith((".zip", ".pt")) or "/" in name:
-        return SB3Controller(name, trust_pickle=trust_pickle)
+        zoo = _zoo_params(Path(name))
+        return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, pretrained, "
                      "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
+
+
+def _zoo_params(model: Path) -> Path | None:
+    """The parameter folder of an rl-zoo3 run a model file lies in (``ENV/`` with config.yml), or None."""
+    for d in model.parent.iterdir() if model.parent.is_dir() else ():
+        if d.is_dir() and (d / "config.yml").is_file() and (d / "args.yml").is_file():
+            return d
+    return None
+
+
+def resolve_model_dir(d: Path) -> tuple[Path, Path | None]:
+    """(model path, rl-zoo3 parameter folder or None) of a folder given as ``--controller``:
+    a ``cpvt train`` run directory (its final ``model``; ``eval/`` gives ``best_model``), or an
+    rl-zoo3 output folder (``logs/ALGO/ENV_N/``: ``ENV.zip``, else ``best_model.zip``, with
+    ``ENV/config.yml`` and ``ENV/vecnormalize.pkl``)."""
+    for stem in ("model", "best_model"):
+        if (d / f"{stem}.policy.pt").is_file() or (d / f"{stem}.zip").is_file():
+            if stem == "model" or _zoo_params(d / "x") is None:
+                return d / f"{stem}.zip", None
+    zoo = _zoo_params(d / "x")
+    if zoo is not None:
+        final = d / f"{zoo.name}.zip"
+        for cand in (final, d / "best_model.zip"):
+            if cand.is_file():
+                return cand, zoo
+        raise FileNotFoundError(f"--controller {d}: rl-zoo3 folder without {final.name} or best_model.zip")
+    raise FileNotFoundError(f"--controller {d}: no model in this folder (a cpvt train run has model.zip and "
+                            "model.policy.pt, its eval/ best_model.*; an rl-zoo3 run ENV.zip and ENV/config.yml)")

@@ -78,3 +78,73 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, term, trunc, info = self.env.step(np.array([total], np.float32))
         info["feedforward_action"], info["residual_action"], info["residual_clipped"] = self._u_ff, r, self._clipped
         return self._augment(obs), reward, term, trunc, info
+
+
+def _check_schedule(schedule, env) -> None:
+    u = env.unwrapped
+    span_m = u.cat_cfg["spans"]["length_m"]
+    if schedule.max_force != u.actuator["max_force_N"] or schedule.span_m != span_m:
+        raise ValueError(f"feedforward schedule fitted for max_force_N {schedule.max_force:g} and spans of "
+                         f"{schedule.span_m:g} m; this env has {u.actuator['max_force_N']:g} N and {span_m:g} m")
+
+
+try:
+    from stable_baselines3.common.vec_env import VecEnvWrapper as _VecEnvWrapper
+except ImportError:  # pragma: no cover - SB3 is a dependency
+    _VecEnvWrapper = object
+
+
+class ResidualVecEnvWrapper(_VecEnvWrapper):
+    """:class:`ResidualWrapper`'s arithmetic applied per sub-env of an SB3 ``VecEnv`` (for
+    ``cpvt_env.envs.sb3_vec.BatchedVecEnv``, whose sub-envs cannot be wrapped one by one):
+    the same observation (``with_feedforward``), the same command (``residual_command``),
+    the same info keys; ``infos[i]["terminal_observation"]`` is augmented as the
+    single-env wrapper's last observation is."""
+
+    def __init__(self, venv, schedule, scale: float = 0.3):
+        if not (math.isfinite(scale) and 0 < scale <= 2):
+            raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
+        self.schedule = FeedforwardSchedule.load(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
+        self.scale = float(scale)
+        for env in venv.get_attr("unwrapped"):
+            _check_schedule(self.schedule, env)
+        lo, hi = venv.observation_space.low, venv.observation_space.high
+        space = spaces.Box(np.append(lo, -1.0).astype(np.float32), np.append(hi, 1.0).astype(np.float32),
+                           dtype=np.float32)
+        super().__init__(venv, observation_space=space)
+        self._u_ff = np.zeros(venv.num_envs)
+        self._r = np.zeros(venv.num_envs)
+        self._clipped = np.zeros(venv.num_envs, dtype=np.int64)
+
+    def _augment(self, obs: np.ndarray, i: int) -> np.ndarray:
+        self._u_ff[i] = float(self.schedule.predict(obs)[0])
+        return with_feedforward(obs, self._u_ff[i])
+
+    def reset(self):
+        obs = self.venv.reset()
+        self._clipped[:] = 0
+        return np.stack([self._augment(o, i) for i, o in enumerate(obs)])
+
+    def step_async(self, actions) -> None:
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        if a.shape[1] != 1 or not np.all(np.isfinite(a)):
+            raise ValueError(f"residual actions must be one finite number in [-1, 1] per env, got {actions!r}")
+        total = np.empty((self.num_envs, 1), np.float32)
+        for i in range(self.num_envs):
+            if abs(a[i, 0]) > 1.0:
+                self._clipped[i] += 1
+            self._r[i], total[i, 0] = residual_command(self._u_ff[i], a[i, 0], self.scale)
+        self.venv.step_async(total)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        out = np.empty((self.num_envs, obs.shape[1] + 1), np.float32)
+        for i in range(self.num_envs):
+            info = infos[i]
+            info["feedforward_action"], info["residual_action"] = float(self._u_ff[i]), float(self._r[i])
+            info["residual_clipped"] = int(self._clipped[i])
+            if dones[i]:
+                info["terminal_observation"] = self._augment(np.asarray(info["terminal_observation"]), i)
+                self._clipped[i] = 0
+            out[i] = self._augment(obs[i], i)
+        return out, rewards, dones, infos

@@ -31,10 +31,11 @@ class SB3Controller(Controller):
 
     name = "sb3"
 
-    def __init__(self, path: str | Path, trust_pickle: bool = False):
+    def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None):
         from .safe_model import has_safe_form, load_policy, refuse_pickle, stem_of
 
         self.path = Path(path)
+        self._zoo = Path(zoo_params) if zoo_params is not None else None
         stem = stem_of(self.path)
         if has_safe_form(self.path):
             self.model, self.settings, norm = load_policy(self.path)  # .model: the policy; .predict as SB3's
@@ -48,6 +49,10 @@ class SB3Controller(Controller):
             refuse_pickle(self.path)
         else:
             self._load_pickled(stem)
+        self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
+        if self._zoo is not None:  # an rl-zoo3 run: env options from its config.yml / args.yml
+            self.env_kwargs = zoo_env_kwargs(self._zoo)
+            return
         run_dir = self.path.parent
         if not (run_dir / "config.yaml").is_file() and run_dir.name in ("checkpoints", "eval"):
             run_dir = run_dir.parent
@@ -84,7 +89,8 @@ class SB3Controller(Controller):
         else:
             raise InputError(f"{self.path}: not a SAC, TD3 or PPO model ({str(last).splitlines()[0][:200]})")
         self.obs_rms = None
-        for norm in (self.path.with_name("vecnormalize.pkl"),
+        for norm in (*((self._zoo / "vecnormalize.pkl",) if self._zoo is not None else ()),
+                     self.path.with_name("vecnormalize.pkl"),
                      self.path.with_name(self.path.name.replace("rl_model_", "rl_model_vecnormalize_")
                                          .replace(".zip", ".pkl"))):
             if norm.is_file() and norm != self.path:
@@ -124,3 +130,36 @@ class _Stats:
 
     def __init__(self, mean, var):
         self.mean, self.var = mean, var
+
+
+def _zoo_yaml(path: Path) -> dict:
+    """rl-zoo3's ``config.yml``/``args.yml`` (an OrderedDict dumped by PyYAML) read without
+    constructing Python objects: the tag's list of pairs becomes a dict."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def ordered(loader, suffix, node):
+        (pairs,) = loader.construct_sequence(node, deep=True) if isinstance(node, yaml.SequenceNode) else ([],)
+        return {k: v for k, v in pairs}
+
+    Loader.add_multi_constructor("tag:yaml.org,2002:python/object/apply:collections.", ordered)
+    try:
+        data = yaml.load(path.read_text(), Loader=Loader)
+    except (OSError, yaml.YAMLError) as exc:
+        raise InputError(f"{path}: not a readable rl-zoo3 file ({type(exc).__name__})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: not an rl-zoo3 config (a mapping)")
+    return data
+
+
+def zoo_env_kwargs(params_dir: Path) -> dict:
+    """The env options of an rl-zoo3 run (``--env-kwargs`` in args.yml, else the
+    hyperparameters' ``env_kwargs`` in config.yml)."""
+    args = _zoo_yaml(params_dir / "args.yml") if (params_dir / "args.yml").is_file() else {}
+    cfg = _zoo_yaml(params_dir / "config.yml") if (params_dir / "config.yml").is_file() else {}
+    kw = args.get("env_kwargs") or cfg.get("env_kwargs") or {}
+    if not isinstance(kw, dict):
+        raise InputError(f"{params_dir}: env_kwargs is not a mapping")
+    return dict(kw)

@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import cpvt_env  # noqa: F401
-from cpvt_env.simulation import Simulation, get_system, resolve_configs
+from cpvt_env.simulation import ActuatorSpec, Simulation, get_system, resolve_configs
 
 
 def _env_block(env, steps: int) -> float:
@@ -52,19 +52,18 @@ def main() -> None:
     env.reset(seed=0)
     n_sub = env.unwrapped.n_sub
     system = get_system(*resolve_configs("en50318", "en50318"))
-    from agents.registry import PRETRAINED
-    from agents.residual import ResidualWrapper
+    from cpvt_agents.registry import PRETRAINED
+    from cpvt_agents.residual import ResidualWrapper
 
     renv = None
     if PRETRAINED.is_file():  # the shipped controller's env options (preview, section progress) and scale
-        from agents import SB3Controller
+        from cpvt_agents import SB3Controller
 
         shipped = SB3Controller(PRETRAINED)
         renv = ResidualWrapper(gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, final_metrics=False,
                                         **shipped.env_options()), shipped.schedule, shipped.scale)
         renv.reset(seed=0)
-    act = {"delay_buf": np.zeros(5), "delay_pos": np.zeros(1, np.int64), "lag_a": 0.1, "stage": 0,
-           "f_act": np.zeros(1)}
+    spec = [ActuatorSpec(dof=0, delay_steps=5, lag_s=0.01)]
     _env_block(env, 50)
     rows = []
     for _ in range(args.rounds):
@@ -73,11 +72,12 @@ def main() -> None:
         t0 = time.perf_counter()
         k = sim.advance(n_sub * args.steps)
         amort = (time.perf_counter() - t0) / (k / n_sub)
-        sim2 = Simulation(system, 300.0)
-        sim2.advance_actuated(n_sub, 0.0, act)
+        sim2 = Simulation(system, 300.0, actuators=spec)
+        sim2.advance(n_sub)
         t0 = time.perf_counter()
         for _ in range(args.steps):
-            sim2.advance_actuated(n_sub, 0.0, act)
+            sim2.set_command(0.0)
+            sim2.advance(n_sub)
         calls = (time.perf_counter() - t0) / args.steps
         r = _env_block(renv, args.steps) if renv is not None else float("nan")
         rows.append((e, amort, calls, r))

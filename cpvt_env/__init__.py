@@ -15,17 +15,34 @@ from .system import System
 __version__ = "0.1.0"
 
 
+def _bare_id_maker(name: str, cls_name: str):
+    """Entry point of a deprecated root-namespace id: warns, then builds the env."""
+    def make(**kwargs):
+        import warnings
+
+        from . import envs
+
+        warnings.warn(f"env id {name!r} is deprecated and goes in cpvt_env 0.2: use 'cpvt_env/{name}' "
+                      f"(in subprocesses 'cpvt_env:cpvt_env/{name}', which imports the package first)",
+                      DeprecationWarning, stacklevel=3)
+        return getattr(envs, cls_name)(**kwargs)
+
+    make.__name__ = make.__qualname__ = f"deprecated_{cls_name}"
+    return make
+
+
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
-    # the namespaced ids, and the bare ids that the "cpvt_env:ActivePantograph-v0" form
-    # (which imports the module, then makes the id after the colon) needs in subprocesses
-    for name, entry, vec in (
-            ("ActivePantograph-v0", "cpvt_env.envs:ActivePantographEnv", "cpvt_env.envs:make_vector_env"),
-            ("ActivePantographCPVT-v0", "cpvt_env.envs:ActivePantographCPVTEnv", "cpvt_env.envs:make_vector_env_cpvt")):
-        for env_id in (f"cpvt_env/{name}", name):
-            if env_id not in registry:
-                register(id=env_id, entry_point=entry, vector_entry_point=vec)
+    # the namespaced ids; "cpvt_env:cpvt_env/ActivePantograph-v0" imports the package first
+    # (subprocesses). The bare ids (root namespace) still work, with a DeprecationWarning, for one version.
+    for name, cls, vec in (
+            ("ActivePantograph-v0", "ActivePantographEnv", "cpvt_env.envs:make_vector_env"),
+            ("ActivePantographCPVT-v0", "ActivePantographCPVTEnv", "cpvt_env.envs:make_vector_env_cpvt")):
+        if f"cpvt_env/{name}" not in registry:
+            register(id=f"cpvt_env/{name}", entry_point=f"cpvt_env.envs:{cls}", vector_entry_point=vec)
+        if name not in registry:
+            register(id=name, entry_point=_bare_id_maker(name, cls), vector_entry_point=vec)
 
 
 _register_envs()

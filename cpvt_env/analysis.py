@@ -28,8 +28,11 @@ EN50367_SIGMA_RATIO_LIMIT = 0.3  # EN 50367 / TSI Energy: sigma_max = 0.3 Fm (do
 def lowpass(force: np.ndarray, dt: float, cutoff_hz: float, order: int, zero_phase: bool) -> np.ndarray:
     """Butterworth low-pass of a uniformly sampled signal (time step ``dt`` s)."""
     fs = 1.0 / dt
-    if cutoff_hz >= 0.5 * fs:
-        return force.copy()
+    if len(force) < 2:  # nothing to filter (a run of one step)
+        return np.array(force, dtype=float, copy=True)
+    if cutoff_hz >= 0.5 * fs:  # the filter cannot be applied: refuse rather than return the raw force
+        raise InputError(f"the {cutoff_hz:g} Hz analysis low-pass (filter.cutoff_Hz) needs a time step below "
+                         f"1 / (2 x {cutoff_hz:g} Hz) = {0.5 / cutoff_hz:g} s, got {dt:g} s")
     sos = butter(order, cutoff_hz, btype="low", fs=fs, output="sos")
     if zero_phase:
         return sosfiltfilt(sos, force)

@@ -20,7 +20,12 @@ EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_NUMERIC = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2) instead of usage dumps."""
+    """argparse with one-line errors (exit 2) instead of usage dumps, and every option's
+    default in its help text."""
+
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*a, **kw)
 
     def error(self, message: str):  # noqa: D401
         raise InputError(f"{self.prog}: {message}")
@@ -45,8 +50,27 @@ def _speed_list(text: str) -> list[float]:
     return [_positive_float("--speeds entry")(p) for p in parts]
 
 
+# commands that plugins add: name -> handler(args) -> exit code (filled by build_parser)
+COMMANDS: dict = {}
+# commands main() does not guard --out for (they have none, or guard it themselves)
+NO_OUT_GUARD = {"configs"}
+PLUGIN_GROUP = "cpvt_env.commands"
+
+
+def _plugins():
+    """``register(subparsers, commands)`` functions of the installed applications (entry-point
+    group ``cpvt_env.commands``; this project's ``cpvt_train.cli:register`` adds ``train`` and
+    ``evaluate``). The library itself imports none of them."""
+    from importlib.metadata import entry_points
+
+    return [ep.load() for ep in sorted(entry_points(group=PLUGIN_GROUP), key=lambda ep: ep.name)]
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="cpvt", description="Catenary–pantograph(–vehicle–track) simulator")
+    p.add_argument("--version", action="version", version=f"cpvt {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     sub.required = True
 
@@ -87,29 +111,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="runs/reproduce", help="output directory")
     r.add_argument("--json", action="store_true", help="print the JSON to stdout")
     r.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    _add_parallel(r, "speeds")
 
-    t = sub.add_parser("train", help="train an SB3 controller from a configs/train YAML")
-    t.add_argument("--config", required=True, help="configs/train/<algo>_<env>.yaml (NAME or PATH)")
-    t.add_argument("--timesteps", type=_int_in("--timesteps", 1, 10**10), default=None)
-    t.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=0)
-    t.add_argument("--out", default=None, help="output directory (default runs/train, or the --resume directory)")
-    t.add_argument("--resume", default=None,
-                   help="run directory to continue from its latest complete checkpoint (to the total --timesteps)")
-    t.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    for register in _plugins():  # commands of the applications built on the library (cpvt train, evaluate)
+        register(sub, COMMANDS)
 
-    e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
-    e.add_argument("--controller", required=True,
-                   help="passive, pid, feedforward, feedforward+pid, pretrained, pretrained-schedule or an SB3 .zip")
-    e.add_argument("--env", default="cpvt_env/ActivePantograph-v0", help="environment id")
-    e.add_argument("--speeds", type=_speed_list, default=[200.0, 250.0, 300.0, 325.0])
-    e.add_argument("--track-classes", default="1,3,6", help="comma-separated FRA classes (CPVT env only)")
-    e.add_argument("--episodes", type=_int_in("--episodes", 1, 10000), default=1)
-    e.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=0)
-    e.add_argument("--out", default="runs/evaluate")
-    e.add_argument("--json", action="store_true")
-    e.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
-    e.add_argument("--trust-pickle", action="store_true",
-                   help="allow loading an SB3 .zip / vecnormalize.pkl without the safe form (pickles can run code)")
+    c = sub.add_parser("configs", help="list the config names of each kind with their descriptions")
+    c.add_argument("kind", nargs="?", default=None, help="one kind (catenary, pantograph, simulation, "
+                   "validation, vehicle, track, bridge, train, reference); default: all")
 
     i = sub.add_parser("irregularity", help="generate a random vertical track profile")
     i.add_argument("--class", dest="track_class", type=_int_in("--class", 1, 6), default=6,
@@ -121,6 +130,17 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--out", default="runs/irregularity", help="output directory")
     i.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     return p
+
+
+
+
+def _add_parallel(parser, what: str) -> None:
+    parser.add_argument("--jobs", type=_int_in("--jobs", 1, 1024), default=1,
+                        help=f"worker processes for the {what} (with --backend ray: local Ray CPUs)")
+    parser.add_argument("--backend", choices=["local", "ray"], default="local",
+                        help="local processes, or Ray tasks (pip install -e '.[ray]')")
+    parser.add_argument("--ray-address", default=None,
+                        help="Ray cluster address (from 'ray start --head'); default: start Ray locally")
 
 
 def _int_in(name: str, lo: int, hi: int):
@@ -159,8 +179,24 @@ def _cmd_irregularity(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .reproduce import format_table, reproduce, write
 
-    speeds = None if args.speeds is None else [int(round(v)) for v in args.speeds]
-    res = reproduce(args.table, speeds, pantograph=args.pantograph, progress=_progress_wanted(args))
+    from .parallel import run_tasks
+
+    if args.ray_address and args.backend != "ray":
+        raise InputError("--ray-address needs --backend ray")
+    if args.speeds is not None:
+        bad = [v for v in args.speeds if v != int(v)]
+        if bad:
+            raise InputError(f"--speeds: the paper's tables have whole km/h (200, 250, 300, 325), not {bad[0]:g}")
+    speeds = None if args.speeds is None else [int(v) for v in args.speeds]
+    if args.jobs == 1 and args.backend == "local":
+        res = reproduce(args.table, speeds, pantograph=args.pantograph, progress=_progress_wanted(args))
+    else:  # one task per speed; the rows concatenated in speed order are the sequential run's
+        from .reproduce import paper_tables
+
+        speeds = speeds or list(paper_tables()["speeds_kmh"])
+        parts = run_tasks(reproduce, [(args.table, [s], "re250_like", args.pantograph) for s in speeds],
+                          args.jobs, args.backend, args.ray_address)
+        res = dict(parts[0], rows=[r for part in parts for r in part["rows"]])
     paths = write(res, args.out)
     if args.json:
         print(json.dumps(res, indent=2))
@@ -170,35 +206,22 @@ def _cmd_reproduce(args) -> int:
     return EXIT_OK
 
 
-def _cmd_train(args) -> int:
-    from train.train import train
+def _cmd_configs(args) -> int:
+    from .config import config_root, read_yaml_file
 
-    path = train(args.config, args.timesteps, args.seed, args.out, args.resume, progress=_progress_wanted(args),
-                 overwrite=args.overwrite)
-    print(f"wrote {path}")
-    return EXIT_OK
-
-
-def _cmd_evaluate(args) -> int:
-    from gymnasium.error import Error as GymError
-
-    from train.evaluate import evaluate, format_table, write
-
-    try:
-        classes = [int(c) for c in args.track_classes.split(",") if c.strip()]
-    except ValueError:
-        raise InputError(f"--track-classes must be comma-separated integers, got {args.track_classes!r}") from None
-    if any(not 1 <= c <= 6 for c in classes) or not classes:
-        raise InputError(f"--track-classes must be in 1..6, got {args.track_classes!r}")
-    try:
-        res, traces = evaluate(args.controller, args.env, [int(round(v)) for v in args.speeds], classes,
-                               args.episodes, args.seed, trust_pickle=args.trust_pickle)
-    except (FileNotFoundError, ValueError) as exc:
-        raise InputError(str(exc)) from None
-    except GymError as exc:  # unknown environment id
-        raise InputError(f"--env: {exc}") from None
-    paths = write(res, traces, args.out)
-    print(json.dumps(res, indent=2) if args.json else format_table(res) + "\nwrote " + ", ".join(map(str, paths)))
+    root = config_root()
+    kinds = sorted(p.name for p in root.iterdir() if p.is_dir())
+    if args.kind is not None and args.kind not in kinds:
+        raise InputError(f"configs: unknown kind {args.kind!r} (allowed: {', '.join(kinds)})")
+    for kind in [args.kind] if args.kind else kinds:
+        print(f"{kind}:")
+        for path in sorted((root / kind).glob("*.yaml")):
+            try:
+                data = read_yaml_file(path)
+                desc = data.get("description", "") if isinstance(data, dict) else ""
+            except CpvtError as exc:
+                desc = f"(unreadable: {exc})"
+            print(f"  {path.stem:<34} {' '.join(str(desc or '').split())}")
     return EXIT_OK
 
 
@@ -274,13 +297,14 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            commands = {"validate": _cmd_validate, "simulate": _cmd_simulate, "irregularity": _cmd_irregularity,
-                        "reproduce": _cmd_reproduce, "evaluate": _cmd_evaluate, "train": _cmd_train}
+            commands = dict(COMMANDS, validate=_cmd_validate, simulate=_cmd_simulate, irregularity=_cmd_irregularity,
+                            reproduce=_cmd_reproduce, configs=_cmd_configs)
             lock = None
-            if args.command != "train":  # train checks its config first, then guards --out itself
+            if args.command not in NO_OUT_GUARD:  # train checks its config, then guards --out itself
                 from .io import prepare_out_dir
 
-                lock = prepare_out_dir(args.out, args.command, overwrite=args.overwrite)
+                lock = prepare_out_dir(args.out, args.command, overwrite=args.overwrite,
+                                       resume=bool(getattr(args, "resume", False)))
             try:
                 code = commands[args.command](args)
                 if lock is not None:
@@ -302,8 +326,8 @@ def main(argv: list[str] | None = None) -> int:
             code = EXIT_INPUT
             print("error: out of memory (the model or run is too large for this machine)", file=sys.stderr)
         finally:
-            for w in caught:
-                print(f"warning: {w.message}", file=sys.stderr)
+            for msg in dict.fromkeys(str(w.message) for w in caught):  # each warning once (runs repeat them)
+                print(f"warning: {msg}", file=sys.stderr)
     return code
 
 

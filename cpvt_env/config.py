@@ -297,31 +297,7 @@ BRIDGE_SCHEMA = {
     "density_kg_per_m3": POS,
 }
 
-TRAIN_SCHEMA = {
-    "algo": Str(choices=("sac", "td3", "ppo")),
-    "env_id": Str(),
-    "env_kwargs": Optional(AnyMapping(), {}),
-    "n_envs": Int(ge=1),
-    "vec_env": Str(choices=("dummy", "subproc")),
-    "normalize_obs": Bool(),
-    "n_timesteps": Int(ge=1),
-    "policy": Str(),
-    "hyperparams": Optional(AnyMapping(), {}),
-    "policy_kwargs": Optional(AnyMapping(), {}),
-    "eval_freq": Int(ge=1),
-    "eval_episodes": Int(ge=1),
-    "checkpoint_freq": Int(ge=1),
-    # also store the replay buffer (SAC, TD3) with each checkpoint, so --resume continues with it
-    # (size: buffer_size x (2 x observation + action + 3) x 4 bytes; off by default for that reason)
-    "save_replay_buffer": Optional(Bool(), False),
-    # residual policy over an ILC feedforward schedule fitted at these speeds before training
-    "residual": Optional({
-        "speeds_kmh": NumList(POS, min_len=1, increasing=True),
-        "scale": Num(gt=0.0, le=2.0),
-        "fit_seed": Optional(Int(ge=0), 1000),
-        "fit_iterations": Optional(Int(ge=1), 15),
-    }, None),
-}
+# the training config's schema lives with the application that reads it: train/config.py (cpvt_train.config)
 
 SCHEMAS = {
     "catenary": CATENARY_SCHEMA,
@@ -331,7 +307,6 @@ SCHEMAS = {
     "vehicle": VEHICLE_SCHEMA,
     "track": TRACK_SCHEMA,
     "bridge": BRIDGE_SCHEMA,
-    "train": TRAIN_SCHEMA,
 }
 
 
@@ -448,11 +423,25 @@ def _check_semantics(kind: str, cfg: dict, shown: str) -> None:
         a = cfg["analysis"]
         if a["first_span"] is not None and a["last_span"] is not None and a["last_span"] < a["first_span"]:
             raise ConfigError(f"{shown}: analysis.last_span must be >= analysis.first_span")
+        check_filter_step(cfg, shown)
     elif kind == "validation":
         for i, case in enumerate(cfg["cases"]):
             for key, rng in case.items():
                 if key != "speed_kmh" and rng[0] > rng[1]:
                     raise ConfigError(f"{shown}: cases[{i}].{key}: range lower bound exceeds upper bound")
+
+
+def check_filter_step(sim_cfg: dict, shown: str, option: str = "time_step_s") -> None:
+    """The analysis low-pass (``filter.cutoff_Hz``) must lie below the Nyquist frequency of
+    the time step, ``time_step_s < 1 / (2 cutoff_Hz)``: above it the filter cannot be
+    applied and the metrics would be of the unfiltered force (EN 50318 case at 300 km/h and
+    25 ms: sigma 42.4 N of the unfiltered force, against 33.7 N filtered at the default 1 ms)."""
+    dt, fc = sim_cfg["time_step_s"], sim_cfg["filter"]["cutoff_Hz"]
+    if fc >= 0.5 / dt:
+        sep = ": " if not shown.endswith(":") else " "
+        raise ConfigError(
+            f"{shown}{sep}{option} = {dt:g} s is too coarse for the {fc:g} Hz analysis low-pass (filter.cutoff_Hz): "
+            f"it needs a time step below 1 / (2 x {fc:g} Hz) = {0.5 / fc:g} s")
 
 
 def _check_irregular_spans(cfg: dict, shown: str) -> None:
@@ -484,4 +473,6 @@ def override(cfg: dict, where: str, **values: Any) -> dict:
         if value is None:
             continue
         out[key] = schema[key].check(value, f"{where}")
+    if "time_step_s" in values and values["time_step_s"] is not None:
+        check_filter_step(out, where, "time step")
     return out

@@ -117,6 +117,9 @@ class CPVTSimulation(Simulation):
         self.vt = _SubsystemView(self, 0)
         if vt_system.window:
             bay = vt_system.track_cfg["support"]["spacing_m"]
+            # whole steps per shift, rounded down: the window runs ahead of the vehicle by up to one
+            # step's travel per shift (0.25 % of the distance at 300 km/h), harmless on lines of a few
+            # km; long lines will need shifts scheduled from the distance travelled
             self._shift_steps = max(1, int(vt_system.shift_bays * bay / (self.speed_ms * cp_system.dt)))
             self._steps_to_shift = self._shift_steps
 
@@ -177,8 +180,8 @@ class CPVTSimulation(Simulation):
         if snap.get("to_shift") is not None:
             self._steps_to_shift = snap["to_shift"]
 
-    def result(self, section=None, pantograph: int = 0):
-        res = super().result(section, pantograph)
+    def result(self, section=None, pantograph: int = 0, others: bool = True):
+        res = super().result(section, pantograph, others)
         h = self.raw_histories(0)
         xa, xb = res.indicators["section_m"]
         sel = (h["x_m"] >= xa) & (h["x_m"] <= xb)
@@ -255,12 +258,14 @@ def simulate_cpvt(catenary="en50318", pantograph="en50318", speed_kmh: float = 3
                   feedback: bool = True, window: bool = True, progress: bool = False):
     """One CPVT run (the CP model riding on vehicle and track); see :func:`cpvt_env.simulate`."""
     from .config import load_config
+    from .sanity import check_run_size
     from .simulation import check_speed, get_system, resolve_configs
 
     cat, pan, sim = resolve_configs(catenary, pantograph, simulation, dt, element_length)
     check_speed(cat, speed_kmh, warn=False)
     veh = vehicle if isinstance(vehicle, dict) else load_config("vehicle", vehicle)
     trk = track if isinstance(track, dict) else load_config("track", track)
+    check_run_size(cat, pan, sim, speed_kmh, start_m=start_m, vehicle_cfg=veh, track_cfg=trk, full_track=not window or bool(bridge))
     cp = get_system(cat, pan, sim)
     x0 = sim["start_offset_m"] if start_m is None else float(start_m)
     bridges = []

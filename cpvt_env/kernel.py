@@ -49,6 +49,7 @@ from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
+from numba.typed import List
 
 from .fpu import FTZ_DAZ, get_mxcsr, set_mxcsr
 
@@ -606,6 +607,7 @@ def _body_forces(s, Ds, Ss, A, L):
     for i in range(S.fact.shape[0]):
         if S.fcoup[i] != 0.0:
             S.fact[i] += S.fcoup[i]
+            S.fcoup[i] = 0.0  # used; this step's reactions accumulate anew (_link_reactions)
 
 
 @njit(cache=True)
@@ -618,8 +620,8 @@ def _link_reactions(s, Ss, L):
             y = L.src_w[l, 0] * Src.up[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.up[L.src_dof[l, 1]]
             yd = L.src_w[l, 0] * Src.vp[L.src_dof[l, 0]] + L.src_w[l, 1] * Src.vp[L.src_dof[l, 1]]
             f = L.k[l] * (Dst.up[L.dst_dof[l]] - y) + L.c[l] * (Dst.vp[L.dst_dof[l]] - yd)
-            Src.fcoup[L.src_dof[l, 0]] = L.src_w[l, 0] * f
-            Src.fcoup[L.src_dof[l, 1]] = L.src_w[l, 1] * f
+            Src.fcoup[L.src_dof[l, 0]] += L.src_w[l, 0] * f
+            Src.fcoup[L.src_dof[l, 1]] += L.src_w[l, 1] * f
 
 
 @njit(cache=True)
@@ -637,7 +639,13 @@ def advance_run(Ds, Ss, Hs, A, L, n_steps, h_off):
         for s in range(n_sys):
             _body_forces(s, Ds, Ss, A, L)
             if not step_subsystem(Ds[s], Ss[s], Ws[s], Hs[s], row):
-                return k + 1 if Ss[s].ist[I_STATUS] == STATUS_NONFINITE and s == n_sys - 1 else k
+                # a blow-up of the last subsystem leaves a complete, recorded row (the one
+                # reported); any other failure leaves step k undone
+                if Ss[s].ist[I_STATUS] == STATUS_NONFINITE and s == n_sys - 1:
+                    for q in range(A.dof.shape[0]):
+                        A.hist[row, q] = A.f[q]
+                    return k + 1
+                return k
             _link_reactions(s, Ss, L)
         for q in range(A.dof.shape[0]):
             A.hist[row, q] = A.f[q]
@@ -657,9 +665,8 @@ def advance_runs(runs, ctl):
 @njit(cache=True, parallel=True)
 def advance_runs_parallel(runs, ctl):
     """:func:`advance_runs` with the runs spread over the cores (each run's arithmetic unchanged)."""
-    n = np.int64(len(runs))  # a signed induction variable (prange over len() is unsigned)
-    for b in prange(n):
-        _advance_one(runs, ctl, b)
+    for b in prange(len(runs)):
+        _advance_one(runs, ctl, np.int64(b))  # prange's induction variable is unsigned
 
 
 @njit(cache=True)
@@ -671,21 +678,93 @@ def _advance_one(runs, ctl, b):
     set_mxcsr(old)
 
 
-def check_run(Ds, Ss, Hs, A, L) -> None:
-    """Check every index the compiled driver will use (raises ``ValueError``): the
-    kernel itself does no bounds checking."""
+@njit(cache=True)
+def new_run_list(run):
+    """A typed list holding ``run`` (built in compiled code, so that its code is cached on disk:
+    typed-list methods called from Python are compiled anew in every process)."""
+    lst = List()
+    lst.append(run)
+    return lst
+
+
+@njit(cache=True)
+def append_run(lst, run):
+    lst.append(run)
+
+
+@njit(cache=True)
+def set_run(lst, i, run):
+    lst[i] = run
+
+
+def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
+    """Check every index and array extent the compiled driver will use (raises ``ValueError``):
+    the kernel itself does no bounds checking. ``rows``: the history rows the run will
+    write (default: the shortest history)."""
     n_sys = len(Ds)
     if not (len(Ss) == len(Hs) == n_sys >= 1):
         raise ValueError("a run needs one state and one history per subsystem")
-    m = None
-    for D, S, H in zip(Ds, Ss, Hs):
+    m = min(H.t.shape[0] for H in Hs)
+    if rows is not None:
+        if rows > m:
+            raise ValueError(f"the run writes {rows} history rows but its histories hold {m}")
+        m = rows
+    for s, (D, S, H) in enumerate(zip(Ds, Ss, Hs)):
         p, n_c = S.up.shape[0], D.c_dof.shape[0]
-        if D.Mp.shape != (p, p) or np.any((D.c_dof < 0) | (D.c_dof >= p)):
-            raise ValueError("contact body DOF outside the body")
-        m = H.t.shape[0] if m is None else min(m, H.t.shape[0])
-        if H.lam.shape[1:] != (n_c,) or H.y.shape[1:] != (p,) or H.rec.shape[1:] != D.rec_dofs.shape:
-            raise ValueError("history arrays do not match the subsystem")
+        n, n_node, n_drop = S.u.shape[0], D.xn.shape[0], D.d_lo.shape[0]
+        where = f"subsystem {s}: "
+        if n != 4 * n_node or D.zs.shape != (n_node, 2) or n_node < 2:
+            raise ValueError(where + "node positions, surface profile and beam DOFs do not match (4 DOFs a node)")
+        for name, a, size in (("v", S.v, n), ("a", S.a, n), ("r", S.r, n), ("x1", S.x1, n + 2 * BW),
+                              ("x2", S.x2, n + 2 * BW), ("anew", S.anew, n + BW)):
+            if a.shape != (size,):
+                raise ValueError(where + f"state array {name} has shape {a.shape}, expected ({size},)")
+        for name, a in (("MU", D.MU), ("ML", D.ML), ("KU", D.KU), ("KL", D.KL), ("Lrow", D.Lrow), ("Lcol", D.Lcol)):
+            if a.shape != (BW + 1, n):
+                raise ValueError(where + f"{name} has shape {a.shape}, expected ({BW + 1}, {n})")
+        if D.Dinv.shape != (n,):
+            raise ValueError(where + "Dinv does not match the beam DOFs")
+        for name, a in (("vp", S.vp), ("ap", S.ap), ("apnew", S.apnew), ("fconst", S.fconst), ("fext", S.fext),
+                        ("fcoup", S.fcoup), ("fact", S.fact), ("fact_prev", S.fact_prev)):
+            if a.shape != (p,):
+                raise ValueError(where + f"body array {name} does not match the {p} body DOFs")
+        for name, a in (("Mp", D.Mp), ("Cp", D.Cp), ("Kp", D.Kp), ("Apinv", D.Apinv)):
+            if a.shape != (p, p):
+                raise ValueError(where + f"{name} does not match the {p} body DOFs")
+        if np.any((D.c_dof < 0) | (D.c_dof >= p)):
+            raise ValueError(where + "contact body DOF outside the body")
+        for name, a in (("c_off", D.c_off), ("c_sign", D.c_sign), ("c_k", D.c_k), ("c_elem", S.c_elem),
+                        ("c_pelem", S.c_pelem), ("c_lam", S.c_lam)):
+            if a.shape != (n_c,):
+                raise ValueError(where + f"{name} does not match the {n_c} contacts")
+        if S.c_N.shape != (n_c, 4) or np.any((S.c_elem < 0) | (S.c_elem > n_node - 2)) \
+                or np.any((S.c_pelem < 0) | (S.c_pelem > n_node - 2)):
+            raise ValueError(where + "contact element outside the mesh")
+        Lw = D.Zc.shape[2]
+        if D.Zc.shape[:2] != (n_node, 2) or D.Zc_start.shape != (n_node,) \
+                or np.any((D.Zc_start < 0) | (D.Zc_start + Lw > n)):
+            raise ValueError(where + "inverse windows of the contact wire outside the beam DOFs")
+        for name, a in (("d_up", D.d_up), ("d_delta0", D.d_delta0), ("d_dk", D.d_dk), ("Zd_start", D.Zd_start),
+                        ("c_prev", S.c_prev), ("slack", S.slack)):
+            if a.shape != (n_drop,):
+                raise ValueError(where + f"{name} does not match the {n_drop} bars")
+        if np.any((D.d_lo < 0) | (D.d_lo >= n)) or np.any((D.d_up < 0) | (D.d_up >= n)):
+            raise ValueError(where + "bar DOF outside the beam DOFs")
+        if n_drop and (D.Zd.shape[0] != n_drop or np.any((D.Zd_start < 0) | (D.Zd_start + D.Zd.shape[1] > n))):
+            raise ValueError(where + "inverse windows of the bars outside the beam DOFs")
+        if np.any((D.rec_dofs < 0) | (D.rec_dofs >= n)):
+            raise ValueError(where + "recorded DOF outside the beam DOFs")
+        if S.fs.shape[0] < 3 or S.ist.shape[0] < 8:
+            raise ValueError(where + "state counters too short")
+        for name, a, tail in (("t", H.t, ()), ("x", H.x, ()), ("lam", H.lam, (n_c,)), ("y", H.y, (p,)),
+                              ("w", H.w, (n_c,)), ("rec", H.rec, D.rec_dofs.shape), ("slack", H.slack, ()),
+                              ("iters", H.iters, ())):
+            if a.shape[0] < m or a.shape[1:] != tail:
+                raise ValueError(where + f"history {name} has shape {a.shape}, expected ({m}, ...{tail})")
     n_a = A.dof.shape[0]
+    for name, a in (("sys", A.sys), ("nd", A.nd), ("pos", A.pos), ("lag_a", A.lag_a), ("cmd", A.cmd), ("f", A.f)):
+        if a.shape != (n_a,):
+            raise ValueError(f"actuator array {name} does not match the {n_a} actuators")
     if np.any((A.sys < 0) | (A.sys >= n_sys)):
         raise ValueError(f"actuator subsystem outside 0..{n_sys - 1}")
     for q in range(n_a):
@@ -694,8 +773,13 @@ def check_run(Ds, Ss, Hs, A, L) -> None:
             raise ValueError(f"actuator {q} acts on body DOF {int(A.dof[q])}, outside 0..{p - 1}")
         if not (0 <= int(A.nd[q]) <= A.buf.shape[1] and 0 <= int(A.pos[q]) < max(int(A.nd[q]), 1)):
             raise ValueError(f"actuator {q}: delay line index outside its buffer")
-    if A.hist.shape[1:] != (n_a,) or A.hist.shape[0] < m:
+    if A.buf.shape[0] != n_a or A.hist.shape[1:] != (n_a,) or A.hist.shape[0] < m:
         raise ValueError("actuator history does not match the run")
+    for name, a in (("dst", L.dst), ("dst_dof", L.dst_dof), ("k", L.k), ("c", L.c), ("feedback", L.feedback)):
+        if a.shape != L.src.shape:
+            raise ValueError(f"link array {name} does not match the {L.src.shape[0]} links")
+    if L.src_dof.shape != (L.src.shape[0], 2) or L.src_w.shape != (L.src.shape[0], 2):
+        raise ValueError("link source arrays must be (links, 2)")
     for l in range(L.src.shape[0]):
         s, d = int(L.src[l]), int(L.dst[l])
         if not 0 <= s < d < n_sys:

@@ -1,4 +1,4 @@
-"""PNG figures of runs (matplotlib, non-interactive backend)."""
+"""PNG figures of runs (matplotlib ``Figure`` objects; the global backend is left alone)."""
 
 from __future__ import annotations
 
@@ -6,10 +6,23 @@ from .io import savefig  # through a temporary file and a rename
 
 from pathlib import Path
 
-import matplotlib
+class _NoPyplot:
+    """``plt.subplots``/``plt.close`` on ``matplotlib.figure.Figure`` objects (Agg canvas via
+    ``savefig``): library code never imports pyplot nor switches the user's backend."""
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+    @staticmethod
+    def subplots(*args, figsize=None, **kw):
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=figsize)
+        return fig, fig.subplots(*args, **kw)
+
+    @staticmethod
+    def close(fig) -> None:
+        pass
+
+
+plt = _NoPyplot()
 
 
 def _section(res):

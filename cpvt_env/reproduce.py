@@ -107,10 +107,7 @@ def format_table(result: dict) -> str:
 
 def plot(result: dict, path: Path) -> Path:
     """Paper beside ours: values against speed (Table 7) or % differences (Tables 8-10)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plotting import plt  # Figure objects, no pyplot
 
     rows = result["rows"]
     metrics = list(dict.fromkeys(r["metric"] for r in rows))

@@ -21,9 +21,11 @@ from .analysis import contact_metrics
 from .config import load_config, override
 from .errors import InputError, SimulationError
 from .kernel import KernelState
+from .sanity import check_history_size, check_resolution, check_run_size
 from .kernel import (
     C_DONE, C_HOFF, C_NSTEPS, F_SPEED, F_T, F_X0, I_ITERS, I_LOSS, I_MAXIT, I_STATUS, I_STEP, STATUS_NOCONV,
-    STATUS_NONFINITE, Actuators, Histories, Links, advance_runs, advance_runs_parallel, check_run,
+    STATUS_NONFINITE, Actuators, Histories, Links, advance_runs, advance_runs_parallel, append_run, check_run,
+    new_run_list, set_run,
 )
 from .system import CoupledSystem, System
 
@@ -42,6 +44,7 @@ def get_system(catenary_cfg: dict, pantograph_cfg: dict, sim_cfg: dict, pantogra
     key = json.dumps([catenary_cfg, pantograph_cfg, sim_cfg, pantographs, spacing_m], sort_keys=True, default=str)
     sysm = _SYSTEM_CACHE.get(key)
     if sysm is None:
+        check_run_size(catenary_cfg, pantograph_cfg, sim_cfg, pantographs=pantographs, spacing_m=spacing_m)
         sysm = System(catenary_cfg, pantograph_cfg, sim_cfg, pantographs, spacing_m)
         if len(_SYSTEM_CACHE) >= _CACHE_SIZE:
             _SYSTEM_CACHE.pop(next(iter(_SYSTEM_CACHE)))
@@ -205,6 +208,7 @@ class Stepper:
         self.state = self.states[-1]
         self.total_steps = int(total_steps)
         m = max(self.total_steps, 1)
+        check_history_size(self.systems, m)  # refuses histories that would not fit in memory, with the estimate
         self.hists = [new_histories(s, m) for s in self.systems]
         self._h = dict(zip(HISTORY_KEYS, self.hists[-1]))
         self.data = [s.data for s in self.systems]
@@ -227,11 +231,9 @@ class Stepper:
 
     def _typed_run(self):
         if self._run is None:
-            from numba import typed
-
             tup = self.run_tuple()
-            check_run(*tup)
-            self._run = typed.List([tup])
+            check_run(*tup, rows=self.total_steps)
+            self._run = new_run_list(tup)
         return self._run
 
     def set_body_force(self, force_N: np.ndarray) -> None:
@@ -254,8 +256,16 @@ class Stepper:
         d["_run"] = None
         return d
 
+    @property
+    def failed(self) -> bool:
+        """Whether a subsystem's step failed (the run cannot go on)."""
+        return any(int(st.ist[I_STATUS]) != 0 for st in self.states)
+
     def advance(self, n_steps: int) -> int:
-        """Integrate ``n_steps`` more steps (fewer at the end of the run); returns steps done."""
+        """Integrate ``n_steps`` more steps (fewer at the end of the run); returns steps done.
+        A failed run raises its SimulationError again instead of stepping on."""
+        if self.failed:
+            self._after(0)
         n_steps = max(0, min(int(n_steps), self.total_steps - self.steps_done))
         ctl = self._ctl
         run = self._typed_run()
@@ -399,27 +409,41 @@ class Batch:
     advanced alone: each run's arithmetic is :func:`~cpvt_env.kernel.advance_run`'s."""
 
     def __init__(self, runs: list):
-        from numba import typed
-
         if not runs:
             raise InputError("a batch needs at least one run")
+        if len({id(r) for r in runs}) != len(runs):
+            raise InputError("a batch holds each run once (the same run twice would be advanced by two threads)")
+        kinds = {(type(r).__name__, len(r.systems), tuple(len(d.c_dof) for d in r.data)) for r in runs}
+        if len(kinds) > 1:
+            raise InputError(f"a batch holds runs of one structure (subsystems and contacts alike), got {sorted(kinds)}")
         self.runs = list(runs)
-        lst = typed.List()
+        lst = None
         for r in self.runs:
             tup = r.run_tuple()
-            check_run(*tup)
-            lst.append(tup)
+            check_run(*tup, rows=r.total_steps)
+            if lst is None:
+                lst = new_run_list(tup)
+            else:
+                append_run(lst, tup)
         self._list = lst
         self._ctl = np.zeros((len(runs), 3), np.int64)
 
     def __len__(self) -> int:
         return len(self.runs)
 
+    def __getstate__(self):  # the typed list is rebuilt from the runs after unpickling
+        return {"runs": self.runs}
+
+    def __setstate__(self, state):
+        self.__init__(state["runs"])
+
     def replace(self, i: int, run) -> None:
         """Put a new run (same structure) in slot ``i``."""
+        if any(r is run for j, r in enumerate(self.runs) if j != i):
+            raise InputError("a batch holds each run once")
         tup = run.run_tuple()
-        check_run(*tup)
-        self._list[i] = tup
+        check_run(*tup, rows=run.total_steps)
+        set_run(self._list, i, tup)
         self.runs[i] = run
 
     def advance(self, n_steps) -> np.ndarray:
@@ -431,6 +455,13 @@ class Batch:
         total = np.zeros(len(self.runs), np.int64)
         ctl = self._ctl
         errors = {}
+        for i, r in enumerate(self.runs):  # a failed run does not step on
+            if r.failed:
+                left[i] = 0
+                try:
+                    r._after(0)
+                except SimulationError as exc:
+                    errors[i] = exc
         while np.any(left > 0):
             for i, r in enumerate(self.runs):
                 ctl[i, C_NSTEPS] = r._chunk_limit(int(left[i])) if left[i] > 0 else 0
@@ -450,7 +481,8 @@ class Batch:
                 try:
                     r._after(d)
                 except SimulationError as exc:
-                    errors[i] = exc
+                    errors.setdefault(i, exc)  # the first failure; the run stops there
+                    left[i] = 0
                 if d < asked[i]:
                     left[i] = 0
         self.errors = sorted(errors.items())
@@ -530,10 +562,11 @@ class Simulation(Stepper):
             "iterations": h["iterations"],
         }
 
-    def result(self, section: tuple[float, float] | None = None, pantograph: int = 0) -> Result:
+    def result(self, section: tuple[float, float] | None = None, pantograph: int = 0, others: bool = True) -> Result:
         """Analyse what has been integrated so far: metrics and histories of ``pantograph``
-        (default the leading one); with several, ``info["pantographs"]`` holds each one's
-        metrics over the same stretch of line."""
+        (default the leading one). With several and ``others``, ``info["pantographs"]`` holds
+        each one's metrics over the same stretch of line (``None`` for one that has not
+        passed the whole section yet)."""
         sysm = self.system
         section = default_section(sysm) if section is None else section
         sysm.stage_dof(pantograph, 0)  # checks the index
@@ -553,30 +586,38 @@ class Simulation(Stepper):
             "support_x_m": [float(v) for v in sysm.cat.x[sysm.cat.support_nodes]],
             "catenary": sysm.cat.info,
         }
-        if sysm.n_pantographs > 1:
+        if sysm.n_pantographs > 1 and others:
             info["pantographs"] = [
                 {"position": "leading" if i == 0 else "trailing", "offset_m": -float(sysm.contacts[1][i]),
                  "metrics": ana["metrics"] if i == pantograph % sysm.n_pantographs
-                 else self._analyse(i, section)[1]["metrics"]}
+                 else (self._analyse(i, section)[1]["metrics"] if self._covers(i, section) else None)}
                 for i in range(sysm.n_pantographs)]
         config = {"catenary": sysm.catenary_cfg, "pantograph": sysm.pantograph_cfg,
                   "simulation": sysm.sim_cfg, "speed_kmh": self.speed_kmh, "start_m": self.x0,
                   "pantographs": sysm.n_pantographs, "spacing_m": sysm.spacing_m}
         return Result(ana["metrics"], ana["indicators"], h, self.t, self.wall_s, config, info)
 
+    def _covers(self, i: int, section) -> bool:
+        """Whether pantograph ``i`` has passed the whole ``section``."""
+        if self.steps_done == 0:
+            return False
+        x_now = self.hists[-1].x[self.steps_done - 1] + self.system.contacts[1][i]
+        return bool(x_now >= section[1])
+
     def _analyse(self, i: int, section) -> tuple[dict, dict]:
         """Histories and EN 50317 analysis of pantograph ``i`` over ``section``. With several
-        pantographs the support uplift counts only while this one is near the section
-        (within half the spacing or a span of it), so another pantograph's passage is not
+        pantographs, the uplift at each support counts only while this pantograph is within
+        ``min(spacing / 2, span)`` of that support, so another pantograph's passage is not
         attributed to it."""
         sysm = self.system
         h = self.histories(i)
         sup_x = sysm.cat.x[sysm.cat.support_nodes]
         uplift = h["support_uplift_m"]
         if sysm.n_pantographs > 1:
-            margin = min(0.5 * sysm.spacing_m, sysm.cat.span_bounds(1, 1)[1] - sysm.cat.span_bounds(1, 1)[0])
-            near = (h["x_m"] >= section[0] - margin) & (h["x_m"] <= section[1] + margin)
-            uplift = np.where(near[:, None], uplift, -np.inf)
+            span = sysm.cat.span_bounds(1, 1)[1] - sysm.cat.span_bounds(1, 1)[0]
+            margin = min(0.5 * sysm.spacing_m, span)
+            near = np.abs(h["x_m"][:, None] - sup_x[None, :]) <= margin
+            uplift = np.where(near, uplift, -np.inf)
         ana, filt = contact_metrics(h["t_s"], h["x_m"], h["contact_force_N"], h["panto_disp_m"][:, 0],
                                     sup_x, uplift, section, sysm.sim_cfg["filter"])
         h["contact_force_filtered_N"] = filt
@@ -596,6 +637,8 @@ def resolve_configs(catenary="en50318", pantograph="en50318", simulation="defaul
     cat, pan, sim = get("catenary", catenary), get("pantograph", pantograph), get("simulation", simulation)
     sim = override(sim, "--dt", time_step_s=dt) if dt is not None else sim
     sim = override(sim, "--element-length", element_length_m=element_length) if element_length is not None else sim
+    # the converged range (warns); the filter's time-step limit is a schema rule (config.check_filter_step)
+    check_resolution(cat, sim)
     return cat, pan, sim
 
 
@@ -612,6 +655,7 @@ def simulate(catenary="en50318", pantograph="en50318", speed_kmh: float = 300.0,
     """
     cat, pan, sim = resolve_configs(catenary, pantograph, simulation, dt, element_length)
     check_speed(cat, speed_kmh, warn=False)  # refuse before building; Simulation warns
+    check_run_size(cat, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m, start_m=start_m)
     system = get_system(cat, pan, sim, pantographs, spacing_m)
     if start_m is None:
         check_train_fits(system, default_section(system))

@@ -134,6 +134,11 @@ class CoupledSystem:
             Zd_start[j], Zd[j] = window(cols[2 * n_node + j], 4 * kd[j])
         return Zc_start, Zc, Zd_start, Zd, half
 
+    def __getstate__(self):  # the static solver's SuperLU factor cannot be pickled; rebuilt on demand
+        d = dict(self.__dict__)
+        d["_K_static_lu"] = None
+        return d
+
     # ------------------------------------------------------------------
     @property
     def n_dof(self) -> int:

@@ -13,8 +13,8 @@ import warnings
 import gymnasium as gym
 
 import cpvt_env  # noqa: F401
-from agents import PassiveController, PIDController
-from agents.evaluate_episode import run_episode
+from cpvt_agents import PassiveController, PIDController
+from cpvt_agents.evaluate_episode import run_episode
 
 
 def main() -> None:

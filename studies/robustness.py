@@ -16,8 +16,8 @@ import gymnasium as gym
 import numpy as np
 
 import cpvt_env  # noqa: F401
-from agents import PassiveController, make_controller
-from agents.evaluate_episode import run_episode
+from cpvt_agents import PassiveController, make_controller
+from cpvt_agents.evaluate_episode import run_episode
 
 CASES = [
     ("nominal", {}),

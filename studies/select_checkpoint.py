@@ -21,8 +21,8 @@ import gymnasium as gym
 import numpy as np
 
 import cpvt_env  # noqa: F401
-from agents import PassiveController, SB3Controller
-from agents.evaluate_episode import run_episode
+from cpvt_agents import PassiveController, SB3Controller
+from cpvt_agents.evaluate_episode import run_episode
 
 ENV = "cpvt_env/ActivePantograph-v0"
 

@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 import cpvt_env  # noqa: F401
-from agents import FeedforwardController, PassiveController, PIDController, SB3Controller
-from agents.evaluate_episode import run_episode
+from cpvt_agents import FeedforwardController, PassiveController, PIDController, SB3Controller
+from cpvt_agents.evaluate_episode import run_episode
 from cpvt_env.cli import main
 
 
@@ -52,7 +52,7 @@ def test_pid_stays_stable(env300, passive300):
     ("ppo", {"n_steps": 256, "batch_size": 64, "n_epochs": 2}),
 ])
 def test_short_training_saves_loads_evaluates(algo, hp, tmp_path):
-    from train.train import train
+    from cpvt_train.train import train
 
     cfg = {"algo": algo, "env_id": "cpvt_env/ActivePantograph-v0",
            "env_kwargs": {"speed_kmh": 300.0, "first_span": 5, "last_span": 5, "final_metrics": False,
@@ -80,7 +80,7 @@ def test_pretrained_is_shipped_small_and_beats_passive(tmp_path, capsys):
     """The shipped residual policy (agents/pretrained/): small, self-contained, and at
     300 km/h on an evaluation seed it reduces sigma by at least 50 % (measured ~62 %),
     keeps the mean within 3 N, never loses contact and lowers the unfiltered sigma."""
-    from agents.registry import PRETRAINED
+    from cpvt_agents.registry import PRETRAINED
 
     files = sorted(PRETRAINED.parent.iterdir())
     names = {f.name for f in files}
@@ -112,7 +112,8 @@ def test_evaluate_cli_json(tmp_path, capsys):
 @pytest.mark.parametrize("argv, fragment", [
     (["--controller", "nope"], "unknown controller 'nope'"),
     (["--controller", "missing/model.zip"], "controller model not found"),
-    (["--controller", "pid", "--track-classes", "0"], "--track-classes must be in 1..6"),
+    (["--controller", "pid", "--env", "cpvt_env/ActivePantographCPVT-v0", "--track-classes", "0"],
+     "--track-classes must be in 1..6"),
 ])
 def test_evaluate_cli_bad_input(argv, fragment, tmp_path, capsys):
     assert main(["evaluate", *argv, "--speeds", "300", "--out", str(tmp_path)]) == 2

@@ -106,7 +106,8 @@ def test_cli_bad_input_exit_2(argv, fragment, capsys, tmp_path):
 
 
 def test_cli_speed_warning_is_one_line(capsys, tmp_path):
-    code = main(["simulate", "--catenary", "en50318", "--speed", "320", "--element-length", "2", "--dt", "0.002",
+    # inside the converged range (element <= 1 m, dt <= 1 ms): the speed warning is the only line
+    code = main(["simulate", "--catenary", "en50318", "--speed", "320", "--element-length", "1", "--dt", "0.001",
                  "--out", str(tmp_path), "--json"])
     assert code == 0
     err = capsys.readouterr().err.strip().splitlines()

@@ -178,3 +178,54 @@ def test_kernel_runs_as_plain_python_with_jit_disabled(tmp_path):
         out[flag] = np.load(path)
     assert np.all(out["0"] > 0)
     np.testing.assert_allclose(out["1"], out["0"], rtol=1e-9)
+
+
+def test_batch_reports_a_failed_run_and_stops_it_alone():
+    """A run that blows up (a non-finite actuator command) is reported once, stops at its
+    blown-up row and is not stepped again; the other runs of the batch are unaffected."""
+    system = get_system(*resolve_configs())
+    spec = [ActuatorSpec(dof=0)]
+    bad, good, alone = (Simulation(system, 250.0, actuators=spec) for _ in range(3))
+    batch = Batch([bad, good])
+    bad.set_command(float("nan"))
+    done = batch.advance(12)
+    alone.advance(12)
+    assert [i for i, _ in batch.errors] == [0] and "blow-up" in str(batch.errors[0][1])
+    assert done[0] == 1 and done[1] == 12 and bad.failed and not good.failed
+    assert _hist_equal(good.raw_histories(), alone.raw_histories())
+    done = batch.advance(5)
+    assert done[0] == 0 and bad.steps_done == 1 and good.steps_done == 17
+    with pytest.raises(cpvt_env.SimulationError, match="blow-up"):
+        bad.advance(3)
+    with pytest.raises(cpvt_env.InputError, match="each run once"):
+        Batch([good, good])
+
+
+def test_env_with_two_pantographs_controls_either_and_reports_its_metrics():
+    """Zero-action episodes controlling the leading or the trailing pantograph end with that
+    pantograph's metrics, equal (within the run-out tolerance) to cpvt simulate's."""
+    import gymnasium as gym
+
+    ref = cpvt_env.simulate(speed_kmh=300.0, pantographs=2, spacing_m=200.0).info["pantographs"]
+    for which, i in (("leading", 0), ("trailing", 1)):
+        env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, pantographs=2, spacing_m=200.0,
+                       controlled_pantograph=which)
+        env.reset(seed=0)
+        while True:
+            _, _, term, trunc, info = env.step(np.zeros(1, np.float32))
+            if term or trunc:
+                break
+        assert trunc and not term
+        for k, v in ref[i]["metrics"].items():
+            assert info["metrics"][k] == pytest.approx(v, rel=1e-7, abs=1e-7), (which, k)
+    assert ref[1]["metrics"]["std_N"] > 1.2 * ref[0]["metrics"]["std_N"]  # the trailing one is worse here
+    with pytest.raises(ValueError, match="need a line of at least"):
+        gym.make("cpvt_env/ActivePantograph-v0", pantographs=2, spacing_m=250.0)
+
+
+def test_uplift_is_attributed_to_the_pantograph_passing_the_support():
+    """Two pantographs 120 m apart (the section's length): each one's support uplift counts only
+    while it is near the support, so the two need not share one sample."""
+    res = cpvt_env.simulate(speed_kmh=300.0, pantographs=2, spacing_m=120.0)
+    lead, trail = (p["metrics"]["uplift_max_mm"] for p in res.info["pantographs"])
+    assert lead != trail and lead > 0 and trail > 0

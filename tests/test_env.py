@@ -56,7 +56,7 @@ def test_same_seed_same_trajectory_different_seed_differs():
 def test_zero_action_reproduces_simulate():
     """A zero-action episode is the passive run; its final metrics come from a run-out of
     0.29 s (the analysis filter's settling to 1e-6, run_out_steps) instead of the rest of
-    the line, and agree with cpvt simulate within 1e-7 relative (measured: 1e-9)."""
+    the line, and agree with cpvt simulate within 1e-7, relative or absolute (measured: 1e-9 relative)."""
     env = make(speed_kmh=300.0)
     _, info = rollout(env, 0, policy=lambda o, k: np.zeros(1, np.float32))
     ref = cpvt_env.simulate("en50318", "en50318", 300.0).metrics
@@ -125,7 +125,8 @@ def test_subproc_matches_dummy_vec_env():
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     def fns():
-        return [lambda: gym.make("cpvt_env:ActivePantograph-v0", speed_kmh=(260.0, 320.0), **FAST) for _ in range(2)]
+        return [lambda: gym.make("cpvt_env:cpvt_env/ActivePantograph-v0", speed_kmh=(260.0, 320.0), **FAST)
+                for _ in range(2)]
 
     out = []
     for cls in (DummyVecEnv, SubprocVecEnv):

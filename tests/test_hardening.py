@@ -58,8 +58,8 @@ def test_crafted_pickle_is_refused_without_the_flag_and_no_code_runs(tmp_path, c
     err = _one_line_err(capsys)
     assert "--trust-pickle" in err and "can run arbitrary code" in err
     assert not marker.exists()
-    from agents import make_controller
-    from agents.safe_model import UnsafeModelError
+    from cpvt_agents import make_controller
+    from cpvt_agents.safe_model import UnsafeModelError
 
     with pytest.raises(UnsafeModelError):
         make_controller(str(d / "model.zip"))
@@ -70,7 +70,7 @@ def test_shipped_model_loads_without_pickle_and_acts_bit_identically():
     """The safe form of the shipped controller gives, on 500 observations (two episodes and
     perturbed copies), the actions the pickled SB3 model and vecnormalize.pkl gave
     (tests/data/pretrained_reference_actions.npz, written from them at the conversion)."""
-    from agents import make_controller
+    from cpvt_agents import make_controller
 
     ref = np.load(ROOT / "tests" / "data" / "pretrained_reference_actions.npz")
     ctrl = make_controller("pretrained")
@@ -269,7 +269,7 @@ def test_sigkill_after_a_checkpoint_then_resume(tmp_path):
     run starts a fresh episode there and its later steps differ from the uninterrupted run's."""
     import torch
 
-    from train.train import checkpoint_stem, train
+    from cpvt_train.train import checkpoint_stem, train
 
     cfg = _cfg(tmp_path)
     full = tmp_path / "full"
@@ -284,7 +284,7 @@ def test_sigkill_after_a_checkpoint_then_resume(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert marker.exists() and not (killed / "model.json").exists()  # killed after the checkpoint, before the end
-    from train.train import latest_checkpoint
+    from cpvt_train.train import latest_checkpoint
 
     resumed_from = latest_checkpoint(killed)
     steps = int(resumed_from.name.split("_")[2])
@@ -306,7 +306,7 @@ def test_sigkill_after_a_checkpoint_then_resume(tmp_path):
     fa, fb = _policy_state(full / "model"), _policy_state(killed / "model")
     assert not all(torch.equal(fa[k], fb[k]) for k in fa)
     # the resumed run's final model is a safe model like any other
-    from agents import SB3Controller
+    from cpvt_agents import SB3Controller
 
     ctrl = SB3Controller(killed / "model.zip")
     env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, first_span=5, last_span=5)

@@ -7,10 +7,10 @@ import yaml
 from gymnasium.utils.env_checker import check_env
 
 import cpvt_env  # noqa: F401
-from agents import FeedforwardController, SB3Controller
-from agents.evaluate_episode import run_episode
-from agents.feedforward import FeedforwardSchedule
-from agents.residual import ResidualWrapper
+from cpvt_agents import FeedforwardController, SB3Controller
+from cpvt_agents.evaluate_episode import run_episode
+from cpvt_agents.feedforward import FeedforwardSchedule
+from cpvt_agents.residual import ResidualWrapper
 
 KW = {"first_span": 5, "last_span": 5}
 
@@ -80,7 +80,7 @@ def test_residual_wrapper_adds_scaled_correction_and_checks_input():
 def test_residual_training_end_to_end(tmp_path):
     """``cpvt train`` with a residual section fits the schedule, trains, and the saved model
     acts in the plain env exactly as the wrapped policy acted in training."""
-    from train.train import train
+    from cpvt_train.train import train
 
     cfg = {"algo": "td3", "env_id": "cpvt_env/ActivePantograph-v0",
            "env_kwargs": {"speed_kmh": 300.0, "final_metrics": False, **KW},
@@ -146,7 +146,7 @@ def test_resume_without_schedule_and_missing_files_are_reported(tmp_path, capsys
 
     assert main(["train", "--config", _train_cfg(tmp_path), "--resume", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "has no feedforward_schedule.npz" in capsys.readouterr().err
-    import agents.registry as reg
+    import cpvt_agents.registry as reg
 
     monkeypatch.setattr(reg, "PRETRAINED", tmp_path / "nowhere" / "model.zip")
     with pytest.raises(FileNotFoundError, match="pretrained model missing"):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from matplotlib.figure import Figure
 from scipy.signal import butter, sosfiltfilt
 
 import cpvt_env  # noqa: F401  (registers the ids)
@@ -50,45 +51,114 @@ def _episode_figures(ep: dict) -> dict:
     }
 
 
+def _spread(values) -> dict:
+    """mean, σ of the episodes (ddof 1) and the 95 % interval of the mean (Student t); None for one episode."""
+    from scipy import stats
+
+    v = np.asarray(values, float)
+    n = len(v)
+    if n < 2:
+        return {"sd": None, "ci95": None}
+    sd = float(np.std(v, ddof=1))
+    h = float(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n))
+    return {"sd": sd, "ci95": [float(v.mean() - h), float(v.mean() + h)]}
+
+
+def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes: int, seed: int,
+                 env_kwargs: dict, trust_pickle: bool, keep_trace: bool):
+    """One (speed, track class) row: the controller and passive on seeds ``seed .. seed+episodes-1``.
+    Returns (row, per-episode rows, trace of the first episode or None). A task of the sweep:
+    its result depends on its arguments alone."""
+    from cpvt_agents import PassiveController, make_controller
+    from cpvt_agents.evaluate_episode import run_episode
+
+    kw = dict(env_kwargs, speed_kmh=float(speed))
+    if cls is not None:
+        kw["track_class"] = int(cls)
+    trace = None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
+        env = gym.make(env_id, **kw)
+        ctrl = make_controller(controller_name, trust_pickle).fit(env, seed=FIT_SEED)
+        pas, con = [], []
+        for e in range(episodes):
+            ep_p = run_episode(env, PassiveController(), seed + e)
+            ep_c = run_episode(env, ctrl, seed + e)
+            pas.append(_episode_figures(ep_p))
+            con.append(_episode_figures(ep_c))
+            if e == 0 and keep_trace:
+                trace = (ep_p, ep_c)
+        env.close()
+    avg = {k: float(np.mean([c[k] for c in con])) for k in con[0]}
+    pstd = float(np.mean([p["std_N"] for p in pas]))
+    red = [100.0 * (p["std_N"] - c["std_N"]) / p["std_N"] for p, c in zip(pas, con)]
+    row = {
+        "speed_kmh": speed, "track_class": cls, "episodes": episodes,
+        "passive_std_N": pstd, "std_N": avg["std_N"], "std_reduction_pct": 100.0 * (pstd - avg["std_N"]) / pstd,
+        "passive_mean_N": float(np.mean([p["mean_N"] for p in pas])), "mean_N": avg["mean_N"],
+        "max_N": avg["max_N"], "min_N": avg["min_N"], "loss_pct": avg["loss_pct"],
+        "raw_std_N": avg["raw_std_N"], "passive_raw_std_N": float(np.mean([p["raw_std_N"] for p in pas])),
+        "actuator_rms_N": avg["actuator_rms_N"], "actuator_hf_rms_N": avg["actuator_hf_rms_N"],
+        "saturation_pct": avg["saturation_pct"], "command_saturation_pct": avg["command_saturation_pct"],
+    }
+    sp, sr = _spread([c["std_N"] for c in con]), _spread(red)
+    row.update({"std_N_sd": sp["sd"], "std_N_ci95": sp["ci95"],
+                "std_reduction_pct_sd": sr["sd"], "std_reduction_pct_ci95": sr["ci95"]})
+    eps = [{"speed_kmh": speed, "track_class": cls, "seed": seed + e, "passive_std_N": p["std_N"],
+            "std_reduction_pct": r, **c} for e, (p, c, r) in enumerate(zip(pas, con, red))]
+    return row, eps, trace
+
+
+def _row_key(speed, cls) -> str:
+    return f"{speed!r}/{cls!r}"
+
+
+PARTIAL = "evaluation.partial.json"
+
+
 def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0", speeds=(200, 250, 300, 325),
              track_classes=(1, 3, 6), episodes: int = 1, seed: int = 0, env_kwargs: dict | None = None,
-             trust_pickle: bool = False) -> dict:
-    from agents import PassiveController, make_controller
-    from agents.evaluate_episode import run_episode
+             trust_pickle: bool = False, jobs: int = 1, backend: str = "local", ray_address: str | None = None,
+             resume_dir=None) -> dict:
+    """Every (speed, track class) row (see :func:`evaluate_row`), as tasks for
+    :func:`cpvt_env.parallel.run_tasks`. With ``resume_dir``, rows completed by an earlier
+    call with the same settings (``resume_dir/evaluation.partial.json``) are kept and
+    skipped; each finished row is added to that file at once."""
+    import json
+
+    from cpvt_agents import make_controller
+    from cpvt_env.parallel import run_tasks
 
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
-    trained_kw = make_controller(controller_name, trust_pickle).env_options()
-    rows, traces = [], {}
-    for speed in speeds:
-        for cls in classes:
-            kw = dict(trained_kw, **(env_kwargs or {}), speed_kmh=float(speed))
-            if cls is not None:
-                kw["track_class"] = int(cls)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
-                env = gym.make(env_id, **kw)
-                ctrl = make_controller(controller_name, trust_pickle).fit(env, seed=FIT_SEED)
-                pas, con = [], []
-                for e in range(episodes):
-                    ep_p = run_episode(env, PassiveController(), seed + e)
-                    ep_c = run_episode(env, ctrl, seed + e)
-                    pas.append(_episode_figures(ep_p))
-                    con.append(_episode_figures(ep_c))
-                    if e == 0:
-                        traces[(speed, cls)] = (ep_p, ep_c)
-            avg = {k: float(np.mean([c[k] for c in con])) for k in con[0]}
-            pstd = float(np.mean([p["std_N"] for p in pas]))
-            rows.append({
-                "speed_kmh": speed, "track_class": cls, "episodes": episodes,
-                "passive_std_N": pstd, "std_N": avg["std_N"], "std_reduction_pct": 100.0 * (pstd - avg["std_N"]) / pstd,
-                "passive_mean_N": float(np.mean([p["mean_N"] for p in pas])), "mean_N": avg["mean_N"],
-                "max_N": avg["max_N"], "min_N": avg["min_N"], "loss_pct": avg["loss_pct"],
-                "raw_std_N": avg["raw_std_N"], "passive_raw_std_N": float(np.mean([p["raw_std_N"] for p in pas])),
-                "actuator_rms_N": avg["actuator_rms_N"], "actuator_hf_rms_N": avg["actuator_hf_rms_N"],
-                "saturation_pct": avg["saturation_pct"], "command_saturation_pct": avg["command_saturation_pct"],
-            })
-    return {"env": env_id, "controller": controller_name, "seed": seed, "rows": rows}, traces
+    kw = dict(make_controller(controller_name, trust_pickle).env_options(), **(env_kwargs or {}))
+    settings = {"env": env_id, "controller": controller_name, "seed": seed, "episodes": episodes,
+                "env_kwargs": kw}
+    grid = [(float(s), c) for s in speeds for c in classes]
+    done: dict = {}
+    partial = Path(resume_dir) / PARTIAL if resume_dir is not None else None
+    if partial is not None and partial.is_file():
+        old = json.loads(partial.read_text())
+        if json.loads(json.dumps(old.get("settings"))) == json.loads(json.dumps(settings)):
+            done = {k: tuple(v) for k, v in old["rows"].items()}
+    todo = [(i, g) for i, g in enumerate(grid) if _row_key(*g) not in done]
+    tasks = [(controller_name, env_id, sp, c, episodes, seed, kw, trust_pickle, i == 0) for i, (sp, c) in todo]
+
+    def save(j, result):
+        row, eps, _ = result
+        done[_row_key(*todo[j][1])] = (row, eps)
+        if partial is not None:
+            write_json(partial, {"settings": settings, "rows": {k: list(v) for k, v in done.items()}})
+
+    results = run_tasks(evaluate_row, tasks, jobs, backend, ray_address, on_result=save)
+    traces = {}
+    for (i, g), (_, _, trace) in zip(todo, results):
+        if trace is not None:
+            traces[g] = trace
+    rows = [done[_row_key(*g)][0] for g in grid]
+    eps = [e for g in grid for e in done[_row_key(*g)][1]]
+    return {"env": env_id, "controller": controller_name, "seed": seed, "env_kwargs": kw, "rows": rows,
+            "episodes": eps}, traces
 
 
 def format_table(res: dict) -> str:
@@ -104,19 +174,18 @@ def format_table(res: dict) -> str:
 
 
 def write(res: dict, traces: dict, out_dir) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p_json, p_csv = out / "evaluation.json", out / "evaluation.csv"
     write_json(p_json, res)
-    keys = list(res["rows"][0])
+    keys = [k for k in res["rows"][0] if not k.endswith("_ci95")]
     write_text(p_csv, "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in res["rows"]]) + "\n")
+    paths = [p_json, p_csv]
+    if not traces:  # a resumed run whose first row was done before: no trace to plot
+        return paths + _reduction_plot(res, out)
     (speed, cls), (ep_p, ep_c) = next(iter(traces.items()))
-    fig, ax = plt.subplots(figsize=(9, 3.5))
+    fig = Figure(figsize=(9, 3.5))
+    ax = fig.subplots()
     xa, xb = ep_p["section"]
     for ep, lab in ((ep_p, "passive"), (ep_c, res["controller"])):
         sel = (ep["x_m"] >= xa) & (ep["x_m"] <= xb)
@@ -128,8 +197,12 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     fig.tight_layout()
     p1 = out / "contact_force.png"
     savefig(fig, p1, dpi=100)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    return paths + [p1] + _reduction_plot(res, out)
+
+
+def _reduction_plot(res: dict, out: Path) -> list[Path]:
+    fig = Figure(figsize=(5, 3.5))
+    ax = fig.subplots()
     for cls_ in sorted({r["track_class"] for r in res["rows"]}, key=str):
         rr = [r for r in res["rows"] if r["track_class"] == cls_]
         ax.plot([r["speed_kmh"] for r in rr], [r["std_reduction_pct"] for r in rr], "o-",
@@ -140,5 +213,4 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     fig.tight_layout()
     p2 = out / "reduction_vs_speed.png"
     savefig(fig, p2, dpi=100)
-    plt.close(fig)
-    return [p_json, p_csv, p1, p2]
+    return [p2]

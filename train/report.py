@@ -1,7 +1,7 @@
-"""``python -m train.report``: an evaluation report of passive, classical and trained
+"""``python -m cpvt_train.report``: an evaluation report of passive, classical and trained
 controllers (Markdown + PNG), as ``make demo`` writes to ``runs/demo/``.
 
-Usage: python -m train.report --out runs/demo [--model runs/demo/train/model.zip] [--speeds 250,300]
+Usage: python -m cpvt_train.report --out runs/demo [--model runs/demo/train/model.zip] [--speeds 250,300]
 
 Controllers: pid, feedforward, the shipped ``pretrained`` model and ``--model``.
 """
@@ -25,7 +25,7 @@ def main() -> None:
     args = ap.parse_args()
     speeds = [int(s) for s in args.speeds.split(",")]
     out = Path(args.out)
-    from agents.registry import PRETRAINED
+    from cpvt_agents.registry import PRETRAINED
 
     controllers = ["pid", "feedforward"] + (["pretrained"] if PRETRAINED.is_file() else []) + \
         ([args.model] if args.model else [])

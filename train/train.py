@@ -1,5 +1,5 @@
-"""``cpvt train``: stable-baselines3 training from an rl-zoo3-style YAML config
-(``configs/train/<algo>_<env>.yaml``).
+"""``cpvt train``: stable-baselines3 training from an rl-zoo3 hyperparameter file with cpvt's
+additions (``configs/train/<algo>_<env>.yaml``, read by ``train/config.py``).
 
 Everything is checked before anything is written: the config, the
 hyperparameters against the SB3 algorithm's constructor (by building the model
@@ -13,9 +13,13 @@ fitted before training), the final model ``model.zip`` (SB3's pickle format)
 with its safe form beside it (``model.policy.pt``, ``model.json``,
 ``model.norm.npz``: see ``agents/safe_model.py``), ``vecnormalize.pkl``
 (SB3's pickle of the statistics, for SB3 users), ``checkpoints/`` and ``eval/``
-(EvalCallback logs and the best model, also in the safe form) and TensorBoard
-logs in ``tb/`` when tensorboard is installed. Episode metrics reach the logs
-through ``Monitor(info_keywords=...)``.
+(EvalCallback results, the evaluation episodes' monitor files and the best model, also
+in the safe form), ``monitor/`` (a ``Monitor`` file per training env, with ``INFO_KEYS``),
+and ``logs/``: SB3's logger output, ``progress.csv`` always, TensorBoard events when
+tensorboard is installed (stdout too). Each evaluation runs the fixed seeds
+``seed + 10000 + i`` and logs ``eval/sigma_N``, ``eval/passive_sigma_N`` (passive on the
+same seeds, run once at the start), ``eval/sigma_reduction_pct``, ``eval/mean_shift_N``
+and ``eval/actuator_rms_N``; each log interval ``rollout/episode_force_std_N``.
 
 A checkpoint ``checkpoints/rl_model_N_steps.*`` is complete once its
 ``.complete.json`` exists (written last). It holds the model (zip and safe
@@ -46,12 +50,14 @@ import numpy as np
 import yaml
 
 import cpvt_env  # noqa: F401  (registers the ids)
-from cpvt_env.config import load_config
 from cpvt_env.errors import ConfigError, CpvtError, InputError
+from cpvt_train.config import load_train_config
 from cpvt_env.io import atomic_path, prepare_out_dir, torch_save, write_json, write_npz, write_text
 
 ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
+# env ids BatchedVecEnv runs (value: its cpvt flag)
+BATCHED_IDS = {"cpvt_env/ActivePantograph-v0": False, "cpvt_env/ActivePantographCPVT-v0": True}
 
 
 SCHEDULE_FILE = "feedforward_schedule.npz"
@@ -62,7 +68,7 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
     never the training or evaluation seeds) and save it to ``path``."""
     import gymnasium as gym
 
-    from agents.feedforward import FeedforwardSchedule
+    from cpvt_agents.feedforward import FeedforwardSchedule
 
     res = cfg["residual"]
     # fitted on the nominal line (the line is known), without training-time randomisation
@@ -81,22 +87,46 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
     return path
 
 
-def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | None = None):
+def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | None = None,
+             monitor_dir: Path | None = None, env_kwargs: dict | None = None, kind: str | None = None):
+    """The training (or evaluation) VecEnv: ``vec_env`` dummy/subproc (``make_vec_env``, a
+    ``Monitor`` per env with ``INFO_KEYS``, writing ``monitor_dir/N.monitor.csv``) or batched
+    (``BatchedVecEnv`` in one ``VecMonitor``); residual configs add the feedforward schedule
+    (``ResidualWrapper`` per env, ``ResidualVecEnvWrapper`` on the batched env)."""
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
+    n = n_envs or cfg["n_envs"]
+    kwargs = dict(cfg["env_kwargs"], **(env_kwargs or {}))
+    kind = kind or cfg["vec_env"]
+    env_id = cfg["env_id"]
+    if kind == "batched":
+        from cpvt_env.envs.sb3_vec import BatchedVecEnv
+
+        if env_id not in BATCHED_IDS:
+            raise ConfigError(f"vec_env: batched runs {', '.join(BATCHED_IDS)}, not {env_id}")
+        venv = BatchedVecEnv(n, cpvt=BATCHED_IDS[env_id], **kwargs)
+        venv.seed(seed)
+        if monitor_dir is not None:
+            monitor_dir.mkdir(parents=True, exist_ok=True)
+        venv = VecMonitor(venv, filename=str(monitor_dir / "batched") if monitor_dir is not None else None,
+                          info_keywords=INFO_KEYS)
+        if cfg.get("residual"):
+            from cpvt_agents.residual import ResidualVecEnvWrapper
+
+            venv = ResidualVecEnvWrapper(venv, str(schedule), cfg["residual"]["scale"])
+        return venv
     wrapper, wrapper_kwargs = None, None
     if cfg.get("residual"):
-        from agents.residual import ResidualWrapper
+        from cpvt_agents.residual import ResidualWrapper
 
         wrapper, wrapper_kwargs = ResidualWrapper, {"schedule": str(schedule), "scale": cfg["residual"]["scale"]}
-
-    env_id = cfg["env_id"]
-    if "/" in env_id and cfg["vec_env"] == "subproc":  # children import the package through the module form
-        env_id = "cpvt_env:" + env_id.split("/", 1)[1]
-    cls = SubprocVecEnv if cfg["vec_env"] == "subproc" and (n_envs or cfg["n_envs"]) > 1 else DummyVecEnv
-    return make_vec_env(env_id, n_envs=n_envs or cfg["n_envs"], seed=seed, env_kwargs=cfg["env_kwargs"],
-                        vec_env_cls=cls, monitor_kwargs={"info_keywords": INFO_KEYS},
+    if env_id.startswith("cpvt_env/") and kind == "subproc":  # children import the package first
+        env_id = "cpvt_env:" + env_id
+    cls = SubprocVecEnv if kind == "subproc" and n > 1 else DummyVecEnv
+    return make_vec_env(env_id, n_envs=n, seed=seed, env_kwargs=kwargs, vec_env_cls=cls,
+                        monitor_dir=str(monitor_dir) if monitor_dir is not None else None,
+                        monitor_kwargs={"info_keywords": INFO_KEYS},
                         wrapper_class=wrapper, wrapper_kwargs=wrapper_kwargs)
 
 
@@ -222,7 +252,7 @@ def _get(obj, dotted: str):
 
 def save_checkpoint(model, venv, stem: Path, save_replay: bool) -> Path:
     """A complete, resumable checkpoint (see the module docstring); the marker is written last."""
-    from agents.safe_model import save_safe
+    from cpvt_agents.safe_model import save_safe
 
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -233,6 +263,11 @@ def save_checkpoint(model, venv, stem: Path, save_replay: bool) -> Path:
         model.save(str(tmp))
     files.append(stem.name + ".zip")
     files += [p.name for p in save_safe(model, stem, vn).values() if p.is_file()]
+    if vn is not None:  # SB3's CheckpointCallback name, for SB3 users (cpvt reads .norm.npz)
+        pkl = stem.with_name(stem.name.replace("rl_model_", "rl_model_vecnormalize_") + ".pkl")
+        with atomic_path(pkl) as tmp:
+            vn.save(str(tmp))
+        files.append(pkl.name)
     state_names, tensor_names = model._get_torch_save_params()
     state = {"format": "cpvt-train-state", "num_timesteps": int(model.num_timesteps),
              "n_updates": int(getattr(model, "_n_updates", 0)), "episode_num": int(getattr(model, "_episode_num", 0)),
@@ -266,7 +301,7 @@ def restore_checkpoint(model, venv, stem: Path) -> None:
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.safe_model import apply_norm, load_norm, safe_files
+    from cpvt_agents.safe_model import apply_norm, load_norm, safe_files
 
     where = stem.with_name(stem.name + ".train.pt")
     try:
@@ -306,10 +341,38 @@ def restore_checkpoint(model, venv, stem: Path) -> None:
             rb.pos, rb.full = int(d["pos"]), bool(d["full"])
 
 
-def _callbacks(cfg, out_dir: Path, venv, eval_env, n_envs: int):
+def passive_baseline(cfg: dict, eval_seed: int, n: int) -> list[dict]:
+    """Passive episodes on the evaluation seeds ``eval_seed + i`` (the raw env: no residual, no
+    normalisation): the reference of the σ reduction the training logs report."""
+    import gymnasium as gym
+
+    from cpvt_agents.base import PassiveController
+    from cpvt_agents.evaluate_episode import run_episode
+
+    env = gym.make(cfg["env_id"], **dict(cfg["env_kwargs"], final_metrics=True))
+    try:
+        return [run_episode(env, PassiveController(), eval_seed + i)["metrics"] for i in range(n)]
+    finally:
+        env.close()
+
+
+def _domain_figures(infos: list[dict], passive: list[dict]) -> dict:
+    """The domain metrics of the evaluation episodes (their final infos) against passive."""
+    sig = np.array([i["metrics"]["std_N"] for i in infos])
+    mean = np.array([i["metrics"]["mean_N"] for i in infos])
+    psig = np.array([p["std_N"] for p in passive])
+    pmean = np.array([p["mean_N"] for p in passive])
+    act = np.concatenate([np.asarray(i.get("actuator_force_N_history", ()), float) for i in infos])
+    return {"eval/sigma_N": float(sig.mean()), "eval/passive_sigma_N": float(psig.mean()),
+            "eval/sigma_reduction_pct": float(100.0 * np.mean((psig - sig) / psig)),
+            "eval/mean_shift_N": float(np.mean(mean - pmean)),
+            "eval/actuator_rms_N": float(np.sqrt(np.mean(act**2))) if act.size else 0.0}
+
+
+def _callbacks(cfg, out_dir: Path, venv, eval_env, n_envs: int, eval_seed: int, passive: list[dict]):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-    from agents.safe_model import save_safe
+    from cpvt_agents.safe_model import save_safe
 
     class SafeCheckpoint(BaseCallback):
         def __init__(self, freq: int):
@@ -333,12 +396,62 @@ def _callbacks(cfg, out_dir: Path, venv, eval_env, n_envs: int):
                 self.model.save(str(tmp))
             from stable_baselines3.common.vec_env import VecNormalize
 
-            save_safe(self.model, out_dir / "eval" / "best_model", venv if isinstance(venv, VecNormalize) else None)
+            vn = venv if isinstance(venv, VecNormalize) else None
+            save_safe(self.model, out_dir / "eval" / "best_model", vn)
+            if vn is not None:  # the statistics as SB3 users load them (VecNormalize.load), beside the pickle
+                with atomic_path(out_dir / "eval" / "vecnormalize.pkl") as tmp:
+                    vn.save(str(tmp))
             return True
 
-    return [SafeCheckpoint(cfg["checkpoint_freq"]),
-            EvalCallback(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
-                         callback_on_new_best=SaveBest(), log_path=str(out_dir / "eval"), deterministic=True)]
+    class DomainEval(EvalCallback):
+        """EvalCallback whose episodes are the fixed seeds ``eval_seed + i`` (one per eval
+        sub-env), logging the domain metrics (σ, σ reduction against passive on the same
+        seeds, mean shift, actuator rms) with the reward, to every logger output."""
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(eval_seed)
+                self._infos = []
+            return super()._on_step()
+
+        def _log_success_callback(self, locals_, globals_) -> None:
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"]:
+                self._infos.append(locals_["info"])
+                if len(self._infos) == self.n_eval_episodes:
+                    for k, v in _domain_figures(self._infos, passive).items():
+                        self.logger.record(k, v)
+
+    class EpisodeMetrics(BaseCallback):
+        """``rollout/episode_force_std_N``: the mean over the episodes of the last log interval."""
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", ()):
+                if "episode" in info and "episode_force_std_N" in info:
+                    self.logger.record_mean("rollout/episode_force_std_N", float(info["episode_force_std_N"]))
+            return True
+
+    return [SafeCheckpoint(cfg["checkpoint_freq"]), EpisodeMetrics(),
+            DomainEval(eval_env, n_eval_episodes=cfg["eval_episodes"], eval_freq=max(cfg["eval_freq"] // n_envs, 1),
+                       callback_on_new_best=SaveBest(), log_path=str(out_dir / "eval"), deterministic=True)]
+
+
+EVAL_SEED_OFFSET = 10_000  # evaluation episodes during training: seeds seed + 10000 + i
+LOG_DIR = "logs"
+
+
+def _logger(out_dir: Path, start_step: int):
+    """SB3's logger to stdout, ``logs/progress.csv`` and (when tensorboard is installed)
+    TensorBoard events in ``logs/``. A resumed run keeps the earlier ``progress.csv`` as
+    ``progress.until_N.csv``."""
+    from stable_baselines3.common.logger import configure
+
+    logs = out_dir / LOG_DIR
+    old = logs / "progress.csv"
+    if start_step > 0 and old.is_file():
+        old.replace(logs / f"progress.until_{start_step}.csv")
+    formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
+    return configure(str(logs), formats)
 
 
 def _plain(v):
@@ -368,7 +481,7 @@ def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
 def train(config: str, timesteps: int | None = None, seed: int = 0, out: str | None = None,
           resume: str | None = None, progress: bool = True, overwrite: bool = False) -> Path:
     """Checks everything, then trains (see the module docstring); returns the final model's path."""
-    cfg = load_config("train", config)
+    cfg = load_train_config(config)
     src = cfg.get("_source", config)
     noise = _check_before_training(cfg, src, resume)
     resume_dir = Path(resume) if resume else None
@@ -395,7 +508,7 @@ def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, n
     import stable_baselines3 as sb3
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.safe_model import save_safe
+    from cpvt_agents.safe_model import save_safe
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # EN 50119 speed warnings inside the speed range are known
@@ -411,29 +524,40 @@ def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, n
                     fit_schedule(cfg, schedule, progress)
                 except (ValueError, TypeError) as exc:  # a bad env option
                     raise ConfigError(f"{src}: env_kwargs: {exc}") from None
+        eval_seed = seed + EVAL_SEED_OFFSET
         try:
-            venv = _vec_env(cfg, seed, schedule=schedule)
-            eval_env = _vec_env(cfg, seed + 10_000, n_envs=1, schedule=schedule)
+            venv = _vec_env(cfg, seed, schedule=schedule, monitor_dir=out_dir / "monitor")
+            # one sub-env per evaluation episode, seeded eval_seed + i at every evaluation (DomainEval)
+            eval_env = _vec_env(cfg, eval_seed, n_envs=cfg["eval_episodes"], schedule=schedule,
+                                monitor_dir=out_dir / "eval" / "monitor", env_kwargs={"final_metrics": True},
+                                kind="batched" if cfg["vec_env"] == "batched" else "dummy")
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"{src}: env_kwargs: {exc}") from None
+        passive = passive_baseline(cfg, eval_seed, cfg["eval_episodes"])
         if cfg["normalize_obs"]:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
             eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
         Algo = getattr(sb3, ALGOS[cfg["algo"]])
-        tb = str(out_dir / "tb") if importlib.util.find_spec("tensorboard") else None
         hp = _hyperparams(cfg, src, noise, venv.action_space.shape[0])
-        model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb,
+        model = Algo(cfg["policy"], venv, seed=seed, device="cpu", verbose=0,
                      policy_kwargs=copy.deepcopy(cfg["policy_kwargs"]) or None, **hp)
         if stem is not None:
             restore_checkpoint(model, venv, stem)
+        model.set_logger(_logger(out_dir, model.num_timesteps))
         if cfg["normalize_obs"]:
             eval_env.obs_rms = venv.obs_rms
         n_envs = venv.num_envs
-        show = progress and importlib.util.find_spec("rich") is not None
+        show = progress and all(importlib.util.find_spec(m) is not None for m in ("rich", "tqdm"))
+        if progress and not show:
+            print("(no progress bar: rich is not installed; pip install -e '.[train]')", flush=True)
         remaining = n_total - model.num_timesteps
-        if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=_callbacks(cfg, out_dir, venv, eval_env, n_envs),
-                        progress_bar=show, reset_num_timesteps=stem is None)
+        try:
+            if remaining > 0:
+                model.learn(total_timesteps=remaining,
+                            callback=_callbacks(cfg, out_dir, venv, eval_env, n_envs, eval_seed, passive),
+                            progress_bar=show, reset_num_timesteps=stem is None, log_interval=1)
+        finally:
+            model.logger.close()  # progress.csv and the TensorBoard writer flushed and closed
         ck = checkpoint_stem(out_dir / "checkpoints", model.num_timesteps)
         if not (ck.parent / (ck.name + ".complete.json")).is_file():
             save_checkpoint(model, venv, ck, cfg["save_replay_buffer"])  # the final state, resumable

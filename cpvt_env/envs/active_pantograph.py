@@ -25,7 +25,7 @@ and saturation; all are assumptions):
 | ``ideal`` | 100 | 0 | 0 | 0 |
 | ``harsh`` | 50 | 0.020 | 0.010 | 5 |
 
-## Observation (float32, every element scaled to order one)
+## Observation (float32, every element scaled to order one; ``env.layout`` is this table as data)
 
 | index | element | scaling |
 |---:|---|---|
@@ -69,9 +69,12 @@ that run-in is computed once and restored from a cache. Control then runs at
 ``control_hz`` (default 200 Hz, ``env.control_dt`` s) over the physics step
 (the simulation config's, default 1 ms). The episode ends with
 ``truncated=True`` at the end of the controlled section; then, with
-``final_metrics=True`` (default), the run continues passively to the end of
-the line and ``info["metrics"]`` holds the same metrics as ``cpvt simulate``
-over the controlled section (a zero-action episode reproduces them exactly).
+``final_metrics=True`` (default), the run continues passively (actuator off)
+for the time the analysis low-pass needs to settle (``run_out_steps``: 0.29 s
+with the default 20 Hz, 4th-order filter), not to the end of the line, and
+``info["metrics"]`` holds the metrics of ``cpvt simulate`` over the controlled
+section (a zero-action episode reproduces them within 1e-7 relative; tested).
+Stepping after the end raises ``RuntimeError``: call ``reset``.
 ``terminated=True`` only on a numerical failure (``info["failure"]`` says what).
 
 ## Randomisation (all from ``self.np_random``)
@@ -88,11 +91,35 @@ stretched with it), each dropper's position, both wires' tensions, and each
 steady arm's stiffness. The observation's span phase stays the nominal one: the
 controller is not told. Such episodes build their catenary (about 1 s).)
 
+## Several pantographs
+
+``pantographs`` (default 1) identical pantographs run ``spacing_m`` (default
+200 m) apart on the CP id; ``controlled_pantograph`` (``"leading"`` or
+``"trailing"``, the last one) carries the actuator and the sensors, the others
+stay passive; its controlled section is where it passes the analysis section.
+A line too short for the spacing is refused with the length it needs.
+
+## reset(options=...)
+
+Keys: ``speed_kmh`` (this episode's speed instead of a draw). Unknown keys raise
+``ValueError``.
+
+## Vector env
+
+``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **options)``
+gives :class:`~cpvt_env.envs.vector.ActivePantographVectorEnv`: N envs advanced
+in one batched compiled call, ``AutoresetMode.SAME_STEP``.
+
 ## Version history
 
 * v0: first release. Added later, off by default (the default observation layout
   and reward are unchanged): ``section_progress``, ``reward_filter_hz``,
-  ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``.
+  ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``;
+  ``pantographs``, ``spacing_m``, ``controlled_pantograph``, ``reset(options=
+  {"speed_kmh"})`` and the vector entry point. The final run-out was shortened
+  from the rest of the line to the filter's settling time: observations,
+  rewards and actuator forces are bit-identical to before, ``info["metrics"]``
+  within 1e-7 relative (measured 1e-9 to 4e-9).
 """
 
 from __future__ import annotations
@@ -108,6 +135,7 @@ from ..simulation import ActuatorSpec, Simulation, check_train_fits, default_sec
 from .observation import FORCE_ERROR, ObservationLayout
 
 RESET_OPTIONS = frozenset({"speed_kmh"})  # keys reset(options=...) takes
+RUNIN_CACHE_SIZE = 16  # cached run-ins (one per speed) an env keeps
 
 
 def run_out_steps(filter_cfg: dict, dt: float, rel_tol: float = 1e-6) -> int:
@@ -128,6 +156,16 @@ ACTUATOR_PRESETS = {
     "harsh": {"max_force_N": 50.0, "lag_s": 0.020, "delay_s": 0.010, "sensor_noise_N": 5.0},
 }
 F_SCALE = FORCE_ERROR.scale  # N
+
+
+def _interactive_backend(name: str) -> bool:
+    """Whether matplotlib's backend ``name`` opens windows."""
+    try:
+        from matplotlib.backends import BackendFilter, backend_registry
+
+        return name.lower() in {b.lower() for b in backend_registry.list_builtin(BackendFilter.INTERACTIVE)}
+    except ImportError:  # matplotlib < 3.9
+        return name.lower() not in ("agg", "pdf", "ps", "svg", "pgf", "cairo", "template")
 
 
 class ActivePantographEnv(gym.Env):
@@ -289,6 +327,8 @@ class ActivePantographEnv(gym.Env):
         """After the run-in of a deterministic configuration: keep it for later resets."""
         if (self.vehicle is None and not isinstance(self.speed_spec, (tuple, list)) and not self.perturbation
                 and round(self.speed_kmh, 9) not in self._runin_cache):
+            if len(self._runin_cache) >= RUNIN_CACHE_SIZE:  # oldest first (reset(options) can ask for many speeds)
+                self._runin_cache.pop(next(iter(self._runin_cache)))
             self._runin_cache[round(self.speed_kmh, 9)] = (self.sim, self.sim.snapshot())
 
     def _target(self, speed_kmh: float) -> float:
@@ -357,6 +397,11 @@ class ActivePantographEnv(gym.Env):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not (math.isfinite(v) and v > 0):
                 raise ValueError(f"reset options: speed_kmh must be a positive number of km/h, got {v!r}")
             speed = float(v)
+            if self.system.n_pantographs > 1:  # the run-out at this speed must fit the line too
+                try:
+                    check_train_fits(self.system, self.section, self._run_out_steps * self.system.dt * speed / 3.6)
+                except InputError as exc:
+                    raise ValueError(f"reset options: speed_kmh {speed:g}: {exc}") from None
         else:
             speed = self._draw_speed()
         self.speed_kmh = speed
@@ -436,13 +481,19 @@ class ActivePantographEnv(gym.Env):
             try:
                 self.sim.advance(self._pending_run_out)
             except SimulationError as exc:
-                out[4]["failure"] = str(exc)
-                return out[0], out[1], True, False, out[4]
+                self._run_out_failed(out[4], exc)
+                return out
             self._complete_metrics(out[4])
         return out
 
-    def _step_begin(self, action) -> int:
-        """Check the action and set the actuator command; returns the step count before the step."""
+    def _run_out_failed(self, info: dict, exc: Exception) -> None:
+        """The passive run-out after the section failed: the episode still ended by truncation
+        (its steps and rewards stand); the final metrics are missing and ``info`` says why."""
+        self._pending_run_out = 0
+        info["failure"] = f"run-out after the controlled section: {exc}"
+
+    def _check_action(self, action) -> float:
+        """The action as a float, or the error a bad one (or a step out of turn) raises."""
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
         if self._done:
@@ -453,6 +504,11 @@ class ActivePantographEnv(gym.Env):
         a0 = float(a.reshape(-1)[0])
         if not math.isfinite(a0):
             raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
+        return a0
+
+    def _step_begin(self, action) -> int:
+        """Check the action and set the actuator command; returns the step count before the step."""
+        a0 = self._check_action(action)
         if abs(a0) > 1.0:
             self._clipped += 1
         cmd = max(-1.0, min(1.0, a0)) * self.actuator["max_force_N"]
@@ -501,7 +557,7 @@ class ActivePantographEnv(gym.Env):
     def _complete_metrics(self, info: dict) -> None:
         """After the run-out: the final metrics of the controlled section into ``info``."""
         self._pending_run_out = 0
-        info["metrics"] = self.sim.result(self.section, pantograph=self._ctrl).metrics
+        info["metrics"] = self.sim.result(self.section, pantograph=self._ctrl, others=False).metrics
 
     def _filtered_force(self, samples: np.ndarray) -> float:
         """Run the reward's low-pass (one biquad, transposed direct form II) over ``samples`` (N)."""
@@ -520,26 +576,60 @@ class ActivePantographEnv(gym.Env):
         return np.clip(o, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def render(self):
+        """``rgb_array``: the contact force of the last 2000 physics steps as an RGB image
+        (drawn on a ``matplotlib.figure.Figure`` with the Agg canvas: the global backend is
+        never touched, so ``gymnasium.wrappers.RecordVideo`` works anywhere). ``human``: the
+        same plot in a live pyplot window when matplotlib has an interactive backend; with
+        a non-interactive one (Agg, no display) a warning, once, and nothing is shown."""
         if self.render_mode is None or self.sim is None:
             return None
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
         h = self.sim.histories()
-        fig, ax = plt.subplots(figsize=(6, 3), dpi=80)
         n = min(len(h["t_s"]), 2000)
+        if self.render_mode == "human":
+            return self._render_human(h["x_m"][-n:], h["contact_force_N"][-n:])
+        fig = Figure(figsize=(6, 3), dpi=80)
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.subplots()
         ax.plot(h["x_m"][-n:], h["contact_force_N"][-n:], lw=0.8)
         ax.axhline(self.target, color="C3", lw=0.8, ls="--")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("contact force (N)")
         fig.tight_layout()
-        fig.canvas.draw()
-        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-        plt.close(fig)
-        if self.render_mode == "human":
-            plt.imshow(img)
-            plt.pause(0.001)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def _render_human(self, x, f):
+        import matplotlib
+
+        backend = matplotlib.get_backend()
+        if not _interactive_backend(backend):
+            if not getattr(self, "_warned_human", False):
+                import warnings
+
+                warnings.warn(f"render_mode='human': matplotlib backend {backend!r} is not interactive (no display?), "
+                              "nothing is shown; use render_mode='rgb_array' or set MPLBACKEND (e.g. TkAgg, QtAgg)",
+                              RuntimeWarning, stacklevel=3)
+                self._warned_human = True
             return None
-        return img
+        import matplotlib.pyplot as plt
+
+        fig = getattr(self, "_human_fig", None)
+        if fig is None or not plt.fignum_exists(fig.number):
+            fig, ax = plt.subplots(figsize=(6, 3))
+            (self._human_line,) = ax.plot(x, f, lw=0.8)
+            self._human_target = ax.axhline(self.target, color="C3", lw=0.8, ls="--")
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("contact force (N)")
+            self._human_fig = fig
+        else:
+            self._human_line.set_data(x, f)
+            self._human_target.set_ydata([self.target, self.target])
+            ax = fig.axes[0]
+            ax.relim()
+            ax.autoscale_view()
+        fig.canvas.draw_idle()
+        plt.pause(0.001)
+        return None

@@ -142,6 +142,10 @@ def validate_env_options(opts: dict, *, n_stages: int | None = None, vehicle: bo
         if unknown:
             raise EnvOptionError(f"reward_weights: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(REWARD_KEYS)})")
         out["reward_weights"] = {k: _real(f"reward_weights.{k}", v) for k, v in w.items()}
+        for k, v in out["reward_weights"].items():
+            if v < 0:
+                raise EnvOptionError(f"reward_weights.{k} must be >= 0 (a negative weight rewards the {k} term "
+                                     f"instead of penalising it), got {v:g}")
     if "reward_filter_hz" in opts:
         out["reward_filter_hz"] = _real("reward_filter_hz", opts["reward_filter_hz"], positive=True, allow_none=True)
     for k in ("first_span", "last_span"):

@@ -34,7 +34,7 @@ class BatchedVecEnv(VecEnv):
 
     Parameters: ``num_envs``; ``cpvt``: the coupled CPVT env instead of the CP one; every
     other keyword is an env option. ``seed(s)`` seeds sub-env ``i`` with ``s + i`` at the
-    next reset, as SB3 does.
+    next reset and ``set_options`` passes reset options, as SB3's own VecEnvs do.
     """
 
     def __init__(self, num_envs: int, cpvt: bool = False, **env_kwargs):
@@ -44,12 +44,13 @@ class BatchedVecEnv(VecEnv):
                                               **env_kwargs)
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions = None
-        self._seed = None
-        self._options = None
 
     def reset(self):
-        obs, infos = self.venv.reset(seed=self._seed, options=self._options)
-        self._seed = None
+        # SB3's seed() and set_options() fill self._seeds / self._options (one entry per env)
+        seeds = list(self._seeds) if any(s is not None for s in self._seeds) else None
+        obs, infos = self.venv.reset(seed=seeds, options=[dict(o) for o in self._options])
+        self._reset_seeds()
+        self._reset_options()
         self.reset_infos = [_unbatch_info(infos, i) for i in range(self.num_envs)]
         return obs
 
@@ -65,14 +66,12 @@ class BatchedVecEnv(VecEnv):
                 info = _unbatch_info(infos["final_info"], i)
                 info["terminal_observation"] = infos["final_obs"][i]
                 info["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
+                self.reset_infos[i] = {k: v for k, v in _unbatch_info(infos, i).items()
+                                       if k not in ("final_obs", "final_info")}
             else:
                 info = _unbatch_info(infos, i)
             out.append(info)
         return obs, rewards.astype(np.float32), dones, out
-
-    def seed(self, seed=None):
-        self._seed = seed
-        return [None if seed is None else seed + i for i in range(self.num_envs)]
 
     def close(self) -> None:
         self.venv.close()

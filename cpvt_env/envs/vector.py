@@ -14,12 +14,16 @@ batched, compiled call (:class:`cpvt_env.simulation.Batch`, spread over the core
   ``"_final_obs"``/``"_final_info"`` masks) hold the last one's, final metrics included.
 * Seeding: ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list seeds each);
   ``reset(options=...)`` passes the same options to every sub-env.
-* Infos in Gymnasium's vector form (arrays with ``_key`` masks).
+* Infos in Gymnasium's vector form (arrays with ``_key`` masks); the actuator and
+  command histories of an episode's end, whose lengths differ between sub-envs,
+  are object arrays.
 * The run-ins after resets and the run-outs after episode ends are integrated
   batched as well.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -27,6 +31,9 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import SimulationError
 from ..simulation import Batch
+
+
+RAGGED_KEYS = frozenset({"actuator_force_N_history", "command_N_history"})
 
 
 class ActivePantographVectorEnv(VectorEnv):
@@ -43,7 +50,9 @@ class ActivePantographVectorEnv(VectorEnv):
 
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
-        env_kwargs.pop("render_mode", None)
+        if env_kwargs.pop("render_mode", None) is not None:
+            warnings.warn("render_mode: the vector env does not render; render a single env instead", UserWarning,
+                          stacklevel=2)
         cls = env_class or ActivePantographEnv
         self.envs = [cls(**env_kwargs) for _ in range(int(num_envs))]
         self.num_envs = int(num_envs)
@@ -76,10 +85,14 @@ class ActivePantographVectorEnv(VectorEnv):
         return err
 
     def _reset_envs(self, idx, seeds, options):
-        """Reset the sub-envs ``idx`` (run-ins batched); returns their (obs, info) in order."""
+        """Reset the sub-envs ``idx`` (run-ins batched); ``options``: one dict for all, or a list
+        with one per sub-env of ``idx``. Returns their (obs, info) in order."""
         n = np.zeros(self.num_envs, np.int64)
-        for i, s in zip(idx, seeds):
-            n[i] = self.envs[i]._reset_begin(s, options)
+        opts = list(options) if isinstance(options, (list, tuple)) else [options] * len(idx)
+        if len(opts) != len(idx):
+            raise ValueError(f"options: a list needs {len(idx)} entries, got {len(opts)}")
+        for i, s, o in zip(idx, seeds, opts):
+            n[i] = self.envs[i]._reset_begin(s, o)
         errs = self._advance(n)
         out = []
         for i in idx:
@@ -89,7 +102,7 @@ class ActivePantographVectorEnv(VectorEnv):
         return out
 
     def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
+        super().reset(seed=int(seed) if isinstance(seed, (int, np.integer)) else None)
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -108,6 +121,8 @@ class ActivePantographVectorEnv(VectorEnv):
         actions = np.asarray(actions)
         if actions.shape[:1] != (self.num_envs,):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {actions.shape}")
+        for e, a in zip(self.envs, actions):  # every action checked before any env changes
+            e._check_action(a)
         k0 = [e._step_begin(a) for e, a in zip(self.envs, actions)]
         errs = self._advance(np.full(self.num_envs, self.envs[0].n_sub, np.int64))
         results = [None] * self.num_envs
@@ -121,10 +136,9 @@ class ActivePantographVectorEnv(VectorEnv):
         if np.any(run_out):
             errs = self._advance(run_out)
             for i in np.nonzero(run_out)[0]:
-                o, r, te, tr, info = results[i]
+                info = results[i][4]
                 if errs[i] is not None:
-                    info["failure"] = str(errs[i])
-                    results[i] = (o, r, True, False, info)
+                    self.envs[i]._run_out_failed(info, errs[i])
                 else:
                     self.envs[i]._complete_metrics(info)
         obs = np.empty((self.num_envs,) + self.single_observation_space.shape, self.single_observation_space.dtype)
@@ -145,6 +159,28 @@ class ActivePantographVectorEnv(VectorEnv):
                 obs[i] = o
                 infos = self._add_info(infos, info, i)
         return obs, rewards, terms, truncs, infos
+
+    def _add_info(self, vector_infos: dict, env_info: dict, env_num: int) -> dict:
+        """Gymnasium's vector form, except that arrays whose length differs between episodes
+        (the actuator and command histories at an episode's end) go into object arrays."""
+        plain = {}
+        for key, value in env_info.items():
+            if key in RAGGED_KEYS and isinstance(value, np.ndarray):
+                arr = vector_infos.get(key)
+                if arr is None:
+                    arr = np.full(self.num_envs, None, dtype=object)
+                    vector_infos["_" + key] = np.zeros(self.num_envs, dtype=bool)
+                arr[env_num] = value
+                vector_infos[key] = arr
+                vector_infos["_" + key][env_num] = True
+            else:
+                plain[key] = value
+        return super()._add_info(vector_infos, plain, env_num)
+
+    def __getstate__(self):  # the batch's typed list is rebuilt on the next step
+        d = dict(self.__dict__)
+        d["_batch"] = None
+        return d
 
     def call(self, name: str, *args, **kwargs) -> tuple:
         """Call a method (or read an attribute) of every sub-env."""

@@ -1,0 +1,72 @@
+"""Independent tasks of a sweep, run in this process, in local worker processes
+(``--jobs N``) or on Ray (``--backend ray [--ray-address ADDR]``).
+
+Every task is a module-level function and its arguments (picklable); its result
+depends on them alone (seeds included), so the results, returned in the order of
+the tasks, are the same, row for row, whichever way they ran (tested).
+``on_result(i, result)`` is called as each task finishes (in completion order),
+which lets a sweep save its completed rows for ``--resume``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable, Sequence
+
+from .errors import InputError
+
+BACKENDS = ("local", "ray")
+
+
+def _call(fn, args):
+    return fn(*args)
+
+
+def run_tasks(fn: Callable, tasks: Sequence[tuple], jobs: int = 1, backend: str = "local",
+              ray_address: str | None = None, on_result: Callable | None = None) -> list:
+    """``[fn(*t) for t in tasks]``, spread over ``jobs`` local processes or Ray workers."""
+    tasks = list(tasks)
+    results: list = [None] * len(tasks)
+
+    def done(i, r):
+        results[i] = r
+        if on_result is not None:
+            on_result(i, r)
+
+    if backend not in BACKENDS:
+        raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "ray":
+        _run_ray(fn, tasks, jobs, ray_address, done)
+    elif jobs <= 1 or len(tasks) <= 1:
+        for i, t in enumerate(tasks):
+            done(i, fn(*t))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        # spawn: fresh interpreters (no forked numba/torch thread state)
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
+            futs = {pool.submit(_call, fn, t): i for i, t in enumerate(tasks)}
+            for f in as_completed(futs):
+                done(futs[f], f.result())
+    return results
+
+
+def _run_ray(fn, tasks, jobs, address, done) -> None:
+    if importlib.util.find_spec("ray") is None:
+        raise InputError("--backend ray: ray is not installed (pip install -e '.[ray]')")
+    import ray
+
+    if not ray.is_initialized():
+        kw = {"address": address} if address else {"num_cpus": max(int(jobs), 1)}
+        try:
+            ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kw)
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            where = f"--ray-address {address}" if address else "--backend ray"
+            raise InputError(f"{where}: cannot start or reach Ray ({str(exc).splitlines()[0][:200]})") from None
+    remote = ray.remote(num_cpus=1)(_call)
+    pending = {remote.remote(fn, t): i for i, t in enumerate(tasks)}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            done(pending.pop(ref), ray.get(ref))
