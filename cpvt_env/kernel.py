@@ -633,6 +633,10 @@ def advance_run(Ds, Ss, Hs, A, L, n_steps, h_off):
     :class:`Actuators`; ``L``: :class:`Links`. Returns the steps done (fewer only
     when a subsystem's ``ist[I_STATUS]`` is set)."""
     n_sys = len(Ds)
+    if n_sys == 1:  # the common cases, with the bundles taken out of their containers once
+        return _advance_single(Ds, Ss, Hs[0], A, L, n_steps, h_off)
+    if n_sys == 2:
+        return _advance_pair(Ds, Ss, Hs[0], Hs[1], A, L, n_steps, h_off)
     Ws = [workspace(Ds[s], Ss[s]) for s in range(n_sys)]
     for k in range(n_steps):
         row = h_off + k
@@ -648,6 +652,58 @@ def advance_run(Ds, Ss, Hs, A, L, n_steps, h_off):
                 return k
             _link_reactions(s, Ss, L)
         for q in range(A.dof.shape[0]):
+            A.hist[row, q] = A.f[q]
+    return n_steps
+
+
+@njit(cache=True)
+def _advance_single(Ds, Ss, H, A, L, n_steps, h_off):
+    """:func:`advance_run` for a run of one subsystem (no links)."""
+    D = Ds[0]
+    S = Ss[0]
+    W = workspace(D, S)
+    n_a = A.dof.shape[0]
+    for k in range(n_steps):
+        row = h_off + k
+        if n_a > 0:
+            _body_forces(0, Ds, Ss, A, L)
+        else:
+            for i in range(S.fact.shape[0]):
+                S.fact[i] = S.fext[i]
+        if not step_subsystem(D, S, W, H, row):
+            if S.ist[I_STATUS] == STATUS_NONFINITE:
+                for q in range(n_a):
+                    A.hist[row, q] = A.f[q]
+                return k + 1
+            return k
+        for q in range(n_a):
+            A.hist[row, q] = A.f[q]
+    return n_steps
+
+
+@njit(cache=True)
+def _advance_pair(Ds, Ss, H0, H1, A, L, n_steps, h_off):
+    """:func:`advance_run` for a run of two subsystems (CPVT: vehicle-track, then catenary)."""
+    D0, D1 = Ds[0], Ds[1]
+    S0, S1 = Ss[0], Ss[1]
+    W0 = workspace(D0, S0)
+    W1 = workspace(D1, S1)
+    n_a = A.dof.shape[0]
+    for k in range(n_steps):
+        row = h_off + k
+        _body_forces(0, Ds, Ss, A, L)
+        if not step_subsystem(D0, S0, W0, H0, row):
+            return k
+        _link_reactions(0, Ss, L)
+        _body_forces(1, Ds, Ss, A, L)
+        if not step_subsystem(D1, S1, W1, H1, row):
+            if S1.ist[I_STATUS] == STATUS_NONFINITE:
+                for q in range(n_a):
+                    A.hist[row, q] = A.f[q]
+                return k + 1
+            return k
+        _link_reactions(1, Ss, L)
+        for q in range(n_a):
             A.hist[row, q] = A.f[q]
     return n_steps
 

@@ -10,12 +10,14 @@
     and dropper is a node; the exact count of ``build_mesh`` is computed without
     building it), 4 DOFs per node, plus the body's DOFs;
   - banded matrices and solver vectors: ``BANDED_DOUBLES_PER_DOF`` doubles per DOF;
-  - columns of the inverse effective matrix, held while the inverse windows are
-    built: 2 per node plus 1 per dropper, each as long as the structure
-    (the window half-width is about 67 DOFs at 1 ms and 0.5 m but grows with the
-    time step, so it is bounded by the DOF count; measured peaks: 108 MB at the
-    defaults, 1.49 GB at 0.125 m, 5.8 GB at 0.0625 m, against estimates of 97 MB,
-    1.49 GB and 5.9 GB);
+  - the windowed columns of the inverse effective matrix: 2 per node plus 1 per
+    dropper, each bounded by the structure's length (the window half-width is
+    about 67 DOFs at 1 ms and 0.5 m but grows with the time step, and it is known
+    only once the system is factorised). An upper bound: the build keeps only
+    the windows (two passes over the columns), so for long lines this term is
+    pessimistic. Measured peaks when the build still kept every full column:
+    108 MB at the defaults, 1.49 GB at 0.125 m, 5.8 GB at 0.0625 m, against
+    estimates of 97 MB, 1.49 GB and 5.9 GB;
   - histories: steps × (4 + 2 × contacts + body DOFs + recorded supports)
     doubles, steps = (line length − start) / (speed × dt).
 

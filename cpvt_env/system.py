@@ -96,10 +96,10 @@ class CoupledSystem:
             centres.append((4 * node + 1, [(4 * node + 1, 1.0)]))
         for j in range(n_drop):
             centres.append((4 * kd[j], [(4 * kd[j] + 2, 1.0), (4 * kd[j], -1.0)]))
-        cols = []
-        half = 0
         batch = 256
-        for b0 in range(0, len(centres), batch):
+
+        def solved(b0):
+            """Columns ``b0 .. b0 + batch`` of the inverse, (n, <= batch), pinned DOFs zeroed."""
             chunk = centres[b0:b0 + batch]
             R = np.zeros((n, len(chunk)))
             for c, (_, entries) in enumerate(chunk):
@@ -108,30 +108,41 @@ class CoupledSystem:
                         R[dof, c] += val
             Z = sla.cho_solve_banded((Lb, True), R)
             Z[list(fixed), :] = 0.0
+            return chunk, Z
+
+        # two passes, so that memory stays linear in the line length: the common half width
+        # first, then the windows (the same solves, repeated, instead of every full column kept)
+        half = 0
+        for b0 in range(0, len(centres), batch):
+            chunk, Z = solved(b0)
             for c, (centre, _) in enumerate(chunk):
                 z = Z[:, c]
                 peak = np.abs(z).max()
                 if peak > 0.0:
                     big = np.nonzero(np.abs(z) > WINDOW_TOL * peak)[0]
                     half = max(half, int(np.abs(big - centre).max()))
-                cols.append(z)
         Lw = min(2 * half + 1, n)
 
         def window(z, centre):
             st = min(max(centre - half, 0), n - Lw)
             return st, z[st:st + Lw]
 
+        starts = np.zeros(len(centres), np.int64)
+        wins = np.zeros((len(centres), Lw))
+        for b0 in range(0, len(centres), batch):
+            chunk, Z = solved(b0)
+            for c, (centre, _) in enumerate(chunk):
+                i = b0 + c  # both columns of a node share the window centred on its w DOF
+                starts[i], wins[i] = window(Z[:, c], 4 * (i // 2) if i < 2 * n_node else centre)
+
         Zc_start = np.zeros(n_node, np.int64)
         Zc = np.zeros((n_node, 2, Lw))
         for node in range(n_node):
             for col in range(2):
-                st, vals = window(cols[2 * node + col], 4 * node)
-                Zc_start[node] = st
-                Zc[node, col] = vals
-        Zd_start = np.zeros(n_drop, np.int64)
-        Zd = np.zeros((n_drop, Lw))
-        for j in range(n_drop):
-            Zd_start[j], Zd[j] = window(cols[2 * n_node + j], 4 * kd[j])
+                Zc_start[node] = starts[2 * node + col]
+                Zc[node, col] = wins[2 * node + col]
+        Zd_start = starts[2 * n_node:].copy()
+        Zd = wins[2 * n_node:].copy()
         return Zc_start, Zc, Zd_start, Zd, half
 
     def __getstate__(self):  # the static solver's SuperLU factor cannot be pickled; rebuilt on demand

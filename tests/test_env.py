@@ -201,3 +201,16 @@ def test_cpvt_env_actuator_follows_the_delay_and_lag_law():
         f += a * (c - f)
         ref.append(f)
     assert np.array_equal(info["actuator_force_N_history"], np.array(ref))
+
+
+def test_reset_options_speed_and_track():
+    env = make("cpvt_env/ActivePantographCPVT-v0", speed_kmh=(250.0, 320.0), **FAST)
+    _, info = env.reset(seed=3, options={"speed_kmh": 260.0, "track_class": 2, "track_seed": 11})
+    u = env.unwrapped
+    assert info["speed_kmh"] == 260.0 and u._episode_track == {"track_class": 2, "seed": 11}
+    with pytest.raises(ValueError, match="track_class must be a whole number in 1..6"):
+        env.reset(options={"track_class": 9})
+    with pytest.raises(ValueError, match="reset options: unknown"):
+        env.reset(options={"speed": 260.0})
+    with pytest.raises(ValueError, match="needs the CPVT id"):
+        make(speed_kmh=300.0, **FAST).reset(options={"track_seed": 1})

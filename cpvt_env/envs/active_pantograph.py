@@ -101,8 +101,9 @@ A line too short for the spacing is refused with the length it needs.
 
 ## reset(options=...)
 
-Keys: ``speed_kmh`` (this episode's speed instead of a draw). Unknown keys raise
-``ValueError``.
+Keys: ``speed_kmh`` (this episode's speed instead of a draw); on the CPVT id
+``track_class`` (1..6) and ``track_seed`` (the irregularity's seed) instead of
+the draws. Unknown keys raise ``ValueError``.
 
 ## Vector env
 
@@ -134,7 +135,7 @@ from ..errors import InputError, SimulationError
 from ..simulation import ActuatorSpec, Simulation, check_train_fits, default_section, get_system, resolve_configs
 from .observation import FORCE_ERROR, ObservationLayout
 
-RESET_OPTIONS = frozenset({"speed_kmh"})  # keys reset(options=...) takes
+RESET_OPTIONS = frozenset({"speed_kmh", "track_class", "track_seed"})  # keys reset(options=...) takes
 RUNIN_CACHE_SIZE = 16  # cached run-ins (one per speed) an env keeps
 
 
@@ -297,7 +298,7 @@ class ActivePantographEnv(gym.Env):
         off = float(self.system.contacts[1][self._ctrl])
         return int(math.floor((x_m - off - sim.x0) / (sim.speed_ms * self.system.dt)))
 
-    def _new_simulation(self, speed_kmh: float):
+    def _new_simulation(self, speed_kmh: float, track: dict | None = None):
         """A simulation for the episode and the physics steps of run-in it still needs to
         reach the controlled section: 0 when restored from a cached run-in (deterministic
         configuration: CP, fixed speed, nominal catenary)."""
@@ -316,6 +317,8 @@ class ActivePantographEnv(gym.Env):
         trk = self.track if isinstance(self.track, dict) else load_config("track", self.track)
         cls = int(self.np_random.choice(self.track_classes))
         seed = int(self.np_random.integers(0, 2**31 - 1))
+        cls = (track or {}).get("track_class", cls)  # drawn first in any case: the stream stays the same
+        seed = (track or {}).get("track_seed", seed)
         self._episode_track = {"track_class": cls, "seed": seed}
         x0 = self.sim_cfg["start_offset_m"]
         vt = VehicleTrackSystem(veh, trk, self.sim_cfg, x0, self.system.cat.x[-1], cls, None, seed,
@@ -405,7 +408,16 @@ class ActivePantographEnv(gym.Env):
         else:
             speed = self._draw_speed()
         self.speed_kmh = speed
-        self.sim, run_in = self._new_simulation(speed)
+        track = {}
+        for k, lo, hi in (("track_class", 1, 6), ("track_seed", 0, 2**63 - 1)):
+            if k in opts:
+                v = opts[k]
+                if self.vehicle is None:
+                    raise ValueError(f"reset options: {k} needs the CPVT id (the CP model has no track)")
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+                    raise ValueError(f"reset options: {k} must be a whole number in {lo}..{hi}, got {v!r}")
+                track[k] = int(v)
+        self.sim, run_in = self._new_simulation(speed, track)
         return run_in
 
     def _reset_finish(self):
