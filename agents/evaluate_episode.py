@@ -18,8 +18,9 @@ def run_episode(env, controller, seed: int) -> dict:
     if term:
         raise RuntimeError(f"episode failed: {info.get('failure')}")
     u = env.unwrapped
+    h = u.sim.histories(u.controlled_index)  # the controlled pantograph's force and position
     return {"metrics": info["metrics"], "actuator_force_N": np.asarray(info["actuator_force_N_history"]),
             "command_N": np.asarray(info["command_N_history"]),
             "dt": u.system.dt, "reward": total, "clipped": info["action_clipped"],
-            "max_force_N": u.actuator["max_force_N"], "raw_force_N": u.sim.histories()["contact_force_N"],
-            "section": u.section, "x_m": u.sim.histories()["x_m"]}
+            "max_force_N": u.actuator["max_force_N"], "raw_force_N": h["contact_force_N"],
+            "section": u.section, "x_m": h["x_m"]}

@@ -60,7 +60,23 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--trust-pickle", action="store_true",
                    help="allow loading an SB3 .zip / vecnormalize.pkl without the safe form (pickles can run code)")
 
-    commands.update(train=_cmd_train, evaluate=_cmd_evaluate)
+    b = sub.add_parser("benchmark", help="score a controller on a suite of held-out cases (configs/benchmark)")
+    b.add_argument("--controller", required=True, help="a controller name or model path, as for evaluate")
+    b.add_argument("--suite", required=True, help="suite NAME (configs/benchmark/NAME.yaml: ideal, robustness, "
+                   "trailing) or PATH")
+    b.add_argument("--seeds", default=None, metavar="A-B|A,B,..",
+                   help="episode seeds instead of the suite's test seeds (1000000..); seeds in the training range "
+                        "are scored but flagged")
+    b.add_argument("--cache", default=None, help="passive-run cache directory (default $XDG_CACHE_HOME/cpvt_env/passive)")
+    b.add_argument("--no-cache", action="store_true", help="recompute the passive runs")
+    b.add_argument("--out", default="runs/benchmark", help="output directory")
+    b.add_argument("--json", action="store_true", help="print the scorecard JSON to stdout")
+    b.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    b.add_argument("--trust-pickle", action="store_true",
+                   help="allow loading an SB3 .zip / vecnormalize.pkl without the safe form (pickles can run code)")
+    _add_parallel(b, "scorecard rows")
+
+    commands.update(train=_cmd_train, evaluate=_cmd_evaluate, benchmark=_cmd_benchmark)
     NO_OUT_GUARD.add("train")
 
 
@@ -78,8 +94,30 @@ def _seed_list(text: str) -> list[int]:
     return seeds
 
 
+def _cmd_benchmark(args) -> int:
+    from cpvt_train.benchmark import benchmark, default_cache, format_card, load_suite, write_card
+
+    if args.ray_address and args.backend != "ray":
+        raise InputError("--ray-address needs --backend ray")
+    load_suite(args.suite)  # one-line errors before any work
+    seeds = _seed_list(args.seeds) if args.seeds is not None else None
+    cache = None if args.no_cache else (args.cache or default_cache())
+    try:
+        card, traces = benchmark(args.controller, args.suite, seeds, args.trust_pickle, args.jobs, args.backend,
+                                 args.ray_address, cache)
+    except (FileNotFoundError, ValueError) as exc:
+        raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+    paths = write_card(card, traces, args.out)
+    print(json.dumps(card, indent=2) if args.json else format_card(card) + "\nwrote " + ", ".join(map(str, paths)))
+    return EXIT_OK
+
+
 def _cmd_train(args) -> int:
+    from cpvt_train.benchmark import check_training_seed
     from cpvt_train.train import train
+
+    for s in (_seed_list(args.seeds) if args.seeds is not None else [args.seed]):
+        check_training_seed(s, "--seeds" if args.seeds is not None else "--seed")
 
     if args.seeds is not None:
         from cpvt_train.sweep import sweep

@@ -212,6 +212,7 @@ class ActivePantographEnv(gym.Env):
         self.pantographs, self.spacing_m = pantographs, spacing_m if pantographs != 1 else 0.0
         self.system = get_system(self.cat_cfg, self.pan_cfg, sim_cfg, pantographs, self.spacing_m)
         self._ctrl = 0 if controlled_pantograph == "leading" else self.system.n_pantographs - 1
+        self.controlled_index = self._ctrl  # index of the controlled pantograph (0 = leading)
         self.controlled_pantograph = controlled_pantograph
         self.section = default_section(self.system)
         dt = self.system.dt

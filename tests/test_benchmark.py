@@ -1,0 +1,85 @@
+"""cpvt benchmark: suites as configs, test seeds reserved, passive runs cached by content."""
+
+import json
+
+import pytest
+import yaml
+
+from cpvt_env.cli import main
+from cpvt_env.errors import ConfigError
+from cpvt_train.benchmark import TEST_SEEDS, benchmark, load_suite, passive_key
+
+SHORT = {"first_span": 5, "last_span": 5}  # one controlled span, to keep the test short
+
+
+def _suite(tmp_path, **case):
+    c = dict(name="short", env="cpvt_env/ActivePantograph-v0", speeds_kmh=[250, 300], actuator="default",
+             env_kwargs=dict(SHORT), episodes=1)
+    c.update(case)
+    p = tmp_path / "short.yaml"
+    p.write_text(yaml.safe_dump({"name": "short", "description": "a test suite", "cases": [c]}))
+    return str(p)
+
+
+@pytest.mark.parametrize("name", ["ideal", "robustness", "trailing"])
+def test_shipped_suites_load(name):
+    s = load_suite(name)
+    assert s["name"] == name and s["cases"]
+
+
+def test_bad_suites_are_one_line_errors(tmp_path, capsys):
+    with pytest.raises(ConfigError, match=r"cases\[0\]: unknown key\(s\) speed"):
+        load_suite(_suite(tmp_path, speed=300))
+    with pytest.raises(ConfigError, match=r"track_classes: .*only on the CPVT env"):
+        load_suite(_suite(tmp_path, track_classes=[1, 2]))
+    assert main(["benchmark", "--controller", "pid", "--suite", "nope", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown benchmark suite 'nope' (available: ideal, robustness, trailing)" in err and err.count("\n") == 1
+
+
+def test_training_on_a_test_seed_is_refused(tmp_path, capsys):
+    code = main(["train", "--config", "td3_activepantograph", "--seed", str(TEST_SEEDS.start), "--timesteps", "10",
+                 "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 2 and "is a test seed" in err and err.count("\n") == 1
+    assert not (tmp_path / "run").exists()
+
+
+def test_scorecard_and_passive_cache(tmp_path):
+    """The scorecard has the issue's fields; the passive episodes are computed once and shared
+    between controllers (the passive controller then scores exactly 0 %); seeds outside the
+    test range are flagged."""
+    suite = _suite(tmp_path)
+    cache = tmp_path / "cache"
+    card, traces = benchmark("pid", suite, cache_dir=str(cache))
+    assert len(list(cache.glob("*.json"))) == 2  # two rows, one episode each
+    fields = {"line", "line_seed", "speed_kmh", "track_class", "actuator", "pantograph", "episodes",
+              "std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
+              "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct"}
+    assert fields <= set(card["cases"][0]) and card["summary"]["std_reduction_pct"]["min"] <= \
+        card["summary"]["std_reduction_pct"]["mean"]
+    assert card["cases"][0]["seeds"] == [TEST_SEEDS.start] and not card["seeds_in_training_range"]
+    assert card["cases"][0]["std_reduction_pct"] > 5.0 and traces
+    mtimes = sorted(p.stat().st_mtime_ns for p in cache.glob("*.json"))
+    card0, _ = benchmark("passive", suite, cache_dir=str(cache))
+    assert sorted(p.stat().st_mtime_ns for p in cache.glob("*.json")) == mtimes  # read, not recomputed
+    assert [c["std_reduction_pct"] for c in card0["cases"]] == [0.0, 0.0]
+    assert [c["passive_std_N"] for c in card0["cases"]] == [c["passive_std_N"] for c in card["cases"]]
+    card2, _ = benchmark("passive", suite, seeds=[7], cache_dir=str(cache))
+    assert card2["seeds_in_training_range"] == [7]
+    # the key follows the physics: a different catenary tension is another entry
+    k1 = passive_key("cpvt_env/ActivePantograph-v0", dict(SHORT), 300.0, None, 1)
+    k2 = passive_key("cpvt_env/ActivePantograph-v0", dict(SHORT, sensor_noise_N=9.0), 300.0, None, 1)
+    k3 = passive_key("cpvt_env/ActivePantograph-v0", dict(SHORT, first_span=4), 300.0, None, 1)
+    assert k1 == k2 != k3
+
+
+def test_cli_benchmark_writes_report(tmp_path, capsys):
+    out = tmp_path / "bm"
+    code = main(["benchmark", "--controller", "pid", "--suite", _suite(tmp_path, speeds_kmh=[300]), "--json",
+                 "--cache", str(tmp_path / "c"), "--out", str(out)])
+    assert code == 0
+    card = json.loads(capsys.readouterr().out)
+    assert card["controller"] == "pid" and len(card["cases"]) == 1
+    assert {p.name for p in out.iterdir()} >= {"scorecard.json", "scorecard.csv", "report.md",
+                                               "reduction_vs_speed.png", "force_trace.png"}

@@ -1,0 +1,299 @@
+"""``cpvt benchmark``: a controller scored on a suite of held-out cases, with a scorecard.
+
+A suite (``configs/benchmark/NAME.yaml``) is a named set of cases; a case is an env id
+with its options (line, actuator preset, pantographs), speeds, track classes (CPVT)
+and a number of episodes. Every episode runs on a **test seed**: seeds from
+``TEST_SEEDS`` (at and above 1 000 000), a range no training run may use
+(``cpvt train`` refuses a seed there, and the feedforward fit uses seeds from
+1000). ``--seeds`` replaces the suite's test seeds with any seeds; those inside
+the training range are scored but flagged.
+
+Per (case, speed, class) row and in the summary, against passive on the same
+seeds: the σ reduction of the 20 Hz filtered contact force, the mean shift, the
+raw (unfiltered) σ of controller and passive, the minimum force, contact loss,
+the actuator force rms and its rms above 20 Hz, the share of control steps with
+the command at its limit.
+
+The passive episodes are cached by content (``--cache DIR``, default
+``$XDG_CACHE_HOME/cpvt_env/passive``): the key is a hash of the env id, the options
+that change the passive physics (not the observation, reward or actuator options:
+a zero command gives a zero actuator force whatever the lag), the fully resolved
+catenary, pantograph and simulation configs, the speed, class and seed, and the
+package version; so a suite's passive runs are computed once, not once per
+controller.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+import cpvt_env
+from cpvt_env.config import config_root, read_yaml_file
+from cpvt_env.errors import ConfigError, InputError
+from cpvt_env.io import savefig, write_json, write_text
+
+TEST_SEEDS = range(1_000_000, 2_000_000)  # episode seeds reserved for scoring; training refuses them
+CASE_KEYS = {"name", "env", "speeds_kmh", "actuator", "env_kwargs", "episodes", "track_classes", "pantograph"}
+ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0")
+# env options that do not change a passive episode's physics (observation, reward, actuator, bookkeeping)
+NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", "actuator_stage", "control_hz",
+               "target_force_N", "reward_weights", "reward_filter_hz", "preview_m", "section_progress",
+               "position_error_m", "final_metrics", "render_mode"}
+SCORE_KEYS = ("std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
+              "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct")
+
+
+def check_training_seed(seed: int, what: str = "--seed") -> None:
+    """Refuse a training seed inside the test range (one-line InputError)."""
+    if seed in TEST_SEEDS:
+        raise InputError(f"{what} {seed} is a test seed ({TEST_SEEDS.start}..{TEST_SEEDS.stop - 1} are reserved for "
+                         f"cpvt benchmark); train on seeds below {TEST_SEEDS.start}")
+
+
+def load_suite(name_or_path: str) -> dict:
+    """A suite config, checked: one-line ConfigError naming the file and key."""
+    text = str(name_or_path)
+    looks_like_path = "/" in text or text.endswith((".yaml", ".yml"))
+    path = Path(text) if looks_like_path else config_root() / "benchmark" / f"{text}.yaml"
+    if not path.is_file():
+        avail = sorted(p.stem for p in (config_root() / "benchmark").glob("*.yaml"))
+        raise ConfigError(f"unknown benchmark suite {text!r} (available: {', '.join(avail)})" if not looks_like_path
+                          else f"benchmark suite file not found: {text}")
+    cfg = read_yaml_file(path)
+    src = str(path)
+    if not isinstance(cfg, dict) or set(cfg) - {"name", "description", "cases"} or "cases" not in cfg:
+        raise ConfigError(f"{src}: a suite has name, description and cases")
+    cases = cfg["cases"]
+    if not isinstance(cases, list) or not cases:
+        raise ConfigError(f"{src}: cases must be a non-empty list")
+    for i, c in enumerate(cases):
+        where = f"{src}: cases[{i}]"
+        if not isinstance(c, dict):
+            raise ConfigError(f"{where} must be a mapping")
+        unknown = set(c) - CASE_KEYS
+        if unknown:
+            raise ConfigError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (allowed: {', '.join(sorted(CASE_KEYS))})")
+        for k in ("name", "env", "speeds_kmh", "episodes"):
+            if k not in c:
+                raise ConfigError(f"{where}: missing {k}")
+        if c["env"] not in ENV_IDS:
+            raise ConfigError(f"{where}.env must be one of {', '.join(ENV_IDS)}, got {c['env']!r}")
+        sp = c["speeds_kmh"]
+        if not isinstance(sp, list) or not sp or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                         and 0 < v < 1000 for v in sp):
+            raise ConfigError(f"{where}.speeds_kmh must be a non-empty list of km/h in (0, 1000), got {sp!r}")
+        if not isinstance(c["episodes"], int) or isinstance(c["episodes"], bool) or not 1 <= c["episodes"] <= 1000:
+            raise ConfigError(f"{where}.episodes must be a whole number in 1..1000, got {c['episodes']!r}")
+        tc = c.get("track_classes")
+        if tc is not None and ("CPVT" not in c["env"] or not isinstance(tc, list)
+                               or not all(isinstance(x, int) and 1 <= x <= 6 for x in tc)):
+            raise ConfigError(f"{where}.track_classes: a list of FRA classes 1..6, and only on the CPVT env")
+        if not isinstance(c.get("env_kwargs", {}), dict):
+            raise ConfigError(f"{where}.env_kwargs must be a mapping")
+        if c.get("pantograph", "leading") not in ("leading", "trailing"):
+            raise ConfigError(f"{where}.pantograph must be leading or trailing, got {c['pantograph']!r}")
+    return cfg
+
+
+def _rows(suite: dict):
+    """(case, speed, class) for every row of the suite."""
+    for c in suite["cases"]:
+        classes = c.get("track_classes") or [None]  # CPVT without classes: the env draws one per episode
+        for v in c["speeds_kmh"]:
+            for cls in classes:
+                yield c, float(v), cls
+
+
+def _case_options(case: dict) -> dict:
+    kw = dict(case.get("env_kwargs") or {})
+    if case.get("actuator"):
+        kw["actuator"] = case["actuator"]
+    return kw
+
+
+def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
+    """Content hash of a passive episode (see the module doc)."""
+    import gymnasium as gym
+
+    phys = {k: v for k, v in kw.items() if k not in NOT_PHYSICS}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        u = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))).unwrapped
+    blob = json.dumps({"env": env_id, "options": phys, "catenary": u.cat_cfg, "pantograph": u.pan_cfg,
+                       "simulation": u.sim_cfg, "speed": speed, "class": cls, "seed": seed,
+                       "version": cpvt_env.__version__}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:32]
+
+
+def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
+    """The passive episode's figures, from the cache when there (computed and stored otherwise)."""
+    import gymnasium as gym
+
+    from cpvt_agents import PassiveController
+    from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_train.evaluate import _episode_figures
+
+    path = None
+    if cache is not None:
+        path = cache / f"{passive_key(env_id, kw, speed, cls, seed)}.json"
+        if path.is_file():
+            try:
+                return json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError):
+                pass  # a damaged entry is recomputed
+    phys = {k: v for k, v in kw.items() if k not in NOT_PHYSICS}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {})))
+        fig = _episode_figures(run_episode(env, PassiveController(), seed))
+        env.close()
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(path, fig)
+    return fig
+
+
+def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: list, trust_pickle: bool,
+                  cache_dir: str | None) -> tuple:
+    """One scorecard row: the controller and passive on ``seeds``. Returns (row, trace or None)."""
+    import gymnasium as gym
+
+    from cpvt_agents import make_controller
+    from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_train.evaluate import FIT_SEED, _episode_figures
+
+    cache = Path(cache_dir) if cache_dir else None
+    env_id = case["env"]
+    ctrl = make_controller(controller_name, trust_pickle)
+    kw = dict(ctrl.env_options(), **_case_options(case))
+    row_kw = dict(kw, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))
+    pas, con = [], []
+    trace = None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gym.make(env_id, **row_kw)
+        ctrl = ctrl.fit(env, seed=FIT_SEED)
+        for i, s in enumerate(seeds):
+            pas.append(_passive_episode(env_id, kw, speed, cls, s, cache))
+            ep = run_episode(env, ctrl, s)
+            con.append(_episode_figures(ep))
+            if i == 0:
+                trace = {"x_m": ep["x_m"].tolist(), "force_N": ep["raw_force_N"].tolist(), "section": list(ep["section"])}
+        env.close()
+    mean = lambda xs, k: float(np.mean([x[k] for x in xs]))  # noqa: E731
+    pstd, cstd = mean(pas, "std_N"), mean(con, "std_N")
+    row = {
+        "case": case["name"], "line": (case.get("env_kwargs") or {}).get("catenary", "en50318"), "line_seed": None,
+        "seeds": list(seeds), "speed_kmh": speed, "track_class": cls, "actuator": case.get("actuator", "default"),
+        "pantograph": case.get("pantograph", "leading"), "episodes": len(seeds),
+        "std_reduction_pct": 100.0 * (pstd - cstd) / pstd, "passive_std_N": pstd, "std_N": cstd,
+        "mean_shift_N": mean(con, "mean_N") - mean(pas, "mean_N"),
+        "raw_std_N": mean(con, "raw_std_N"), "passive_raw_std_N": mean(pas, "raw_std_N"),
+        "min_N": mean(con, "min_N"), "passive_min_N": mean(pas, "min_N"), "loss_pct": mean(con, "loss_pct"),
+        "actuator_rms_N": mean(con, "actuator_rms_N"), "actuator_hf_rms_N": mean(con, "actuator_hf_rms_N"),
+        "command_limit_pct": mean(con, "command_saturation_pct"),
+        "per_episode_std_reduction_pct": [100.0 * (p["std_N"] - c["std_N"]) / p["std_N"] for p, c in zip(pas, con)],
+    }
+    return row, trace
+
+
+def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: bool = False, jobs: int = 1,
+              backend: str = "local", ray_address=None, cache_dir: str | None = None) -> tuple[dict, list]:
+    """The scorecard of ``controller_name`` on the suite (see the module doc) and one force trace per case."""
+    from cpvt_env.parallel import run_tasks
+
+    suite = load_suite(suite_name)
+    tasks, flagged = [], []
+    for case, v, cls in _rows(suite):
+        s = list(seeds) if seeds is not None else [TEST_SEEDS.start + i for i in range(case["episodes"])]
+        flagged += [x for x in s if x not in TEST_SEEDS]
+        tasks.append((controller_name, case, v, cls, s, trust_pickle, cache_dir))
+    results = run_tasks(benchmark_row, tasks, jobs, backend, ray_address)
+    cases = [r for r, _ in results]
+    traces, seen = [], set()
+    for (_, case, v, cls, *_), (_, tr) in zip(tasks, results):
+        if case["name"] not in seen and tr is not None:
+            seen.add(case["name"])
+            traces.append({"case": case["name"], "speed_kmh": v, "track_class": cls, **tr})
+    summary = {k: {"mean": float(np.mean([c[k] for c in cases])), "min": float(np.min([c[k] for c in cases])),
+                   "max": float(np.max([c[k] for c in cases]))} for k in SCORE_KEYS}
+    card = {"suite": suite["name"], "description": suite.get("description", ""), "controller": controller_name,
+            "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop - 1],
+            "seeds_in_training_range": sorted(set(flagged)), "cases": cases, "summary": summary}
+    return card, traces
+
+
+def format_card(card: dict) -> str:
+    head = ["case", "speed", "class", "Δσ %", "mean shift N", "σraw ctl", "σraw pas", "min N", "loss %", "act rms",
+            "act>20Hz", "cmd lim %"]
+    lines = [f"{card['controller']} on suite {card['suite']}", "  ".join(f"{h:>12}" for h in head)]
+    for c in card["cases"]:
+        vals = [c["case"], c["speed_kmh"], c["track_class"], c["std_reduction_pct"], c["mean_shift_N"], c["raw_std_N"],
+                c["passive_raw_std_N"], c["min_N"], c["loss_pct"], c["actuator_rms_N"], c["actuator_hf_rms_N"],
+                c["command_limit_pct"]]
+        lines.append("  ".join(f"{v:>12.2f}" if isinstance(v, float) else f"{str(v):>12}" for v in vals))
+    s = card["summary"]["std_reduction_pct"]
+    lines.append(f"σ reduction: mean {s['mean']:.1f} %, min {s['min']:.1f} %")
+    if card["seeds_in_training_range"]:
+        lines.append(f"warning: seeds inside the training range scored: {card['seeds_in_training_range']}")
+    return "\n".join(lines)
+
+
+def write_card(card: dict, traces: list, out_dir) -> list[Path]:
+    """scorecard.json, scorecard.csv, report.md with two PNGs (σ reduction against speed, a force trace)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [write_json(out / "scorecard.json", card)]
+    keys = ["case", "speed_kmh", "track_class", "actuator", "pantograph", "episodes", *SCORE_KEYS]
+    paths.append(write_text(out / "scorecard.csv", "\n".join(
+        [",".join(keys)] + [",".join(str(c[k]) for k in keys) for c in card["cases"]]) + "\n"))
+    fig = Figure(figsize=(5.5, 3.5))
+    ax = fig.subplots()
+    for name in dict.fromkeys(c["case"] for c in card["cases"]):
+        rr = [c for c in card["cases"] if c["case"] == name]
+        ax.plot([c["speed_kmh"] for c in rr], [c["std_reduction_pct"] for c in rr], "o-", label=name)
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel("σ reduction vs passive (%)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    p1 = out / "reduction_vs_speed.png"
+    savefig(fig, p1, dpi=100)
+    fig = Figure(figsize=(8, 3))
+    ax = fig.subplots()
+    tr = traces[0]
+    x, f = np.asarray(tr["x_m"]), np.asarray(tr["force_N"])
+    sel = (x >= tr["section"][0]) & (x <= tr["section"][1])
+    ax.plot(x[sel], f[sel], lw=0.7)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("contact force (N)")
+    ax.set_title(f"{tr['case']}, {tr['speed_kmh']:g} km/h, first test seed (raw force)")
+    fig.tight_layout()
+    p2 = out / "force_trace.png"
+    savefig(fig, p2, dpi=100)
+    md = [f"# Benchmark `{card['suite']}`: {card['controller']}", "", card["description"], "",
+          "| case | speed (km/h) | class | Δσ (%) | mean shift (N) | σ raw / passive (N) | min (N) | loss (%) "
+          "| actuator rms / >20 Hz (N) | command at limit (%) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for c in card["cases"]:
+        md.append(f"| {c['case']} | {c['speed_kmh']:g} | {c['track_class'] or '-'} | {c['std_reduction_pct']:.1f} "
+                  f"| {c['mean_shift_N']:+.2f} | {c['raw_std_N']:.1f} / {c['passive_raw_std_N']:.1f} | {c['min_N']:.1f} "
+                  f"| {c['loss_pct']:.2f} | {c['actuator_rms_N']:.1f} / {c['actuator_hf_rms_N']:.1f} "
+                  f"| {c['command_limit_pct']:.1f} |")
+    s = card["summary"]["std_reduction_pct"]
+    md += ["", f"σ reduction over the suite: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", "",
+           "![σ reduction against speed](reduction_vs_speed.png)", "", "![force trace](force_trace.png)", ""]
+    if card["seeds_in_training_range"]:
+        md.insert(2, f"**Warning: seeds inside the training range were scored: {card['seeds_in_training_range']}.**\n")
+    paths += [p1, p2, write_text(out / "report.md", "\n".join(md))]
+    return paths
+
+
+def default_cache() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return str(Path(base) / "cpvt_env" / "passive")
