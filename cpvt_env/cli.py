@@ -129,6 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--spectrum", choices=["fra", "german-low", "german-high"], default="fra")
     i.add_argument("--out", default="runs/irregularity", help="output directory")
     i.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+
+    el = sub.add_parser("elasticity", help="static elasticity along a span and its non-uniformity")
+    el.add_argument("--catenary", default="en50318", help="catenary config NAME or PATH")
+    el.add_argument("--points", type=_int_in("--points", 3, 10000), default=121, help="positions along the span")
+    el.add_argument("--out", default="runs/elasticity", help="output directory (elasticity.json, elasticity.png)")
+    el.add_argument("--json", action="store_true", help="print the JSON result to stdout")
+    el.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     return p
 
 
@@ -153,6 +160,24 @@ def _int_in(name: str, lo: int, hi: int):
             raise argparse.ArgumentTypeError(f"{name} must be in {lo}..{hi}, got {v}")
         return v
     return parse
+
+
+def _cmd_elasticity(args) -> int:
+    from .elasticity import elasticity, plot_elasticity
+    from .io import write_json
+
+    res = elasticity(args.catenary, args.points)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [write_json(out / "elasticity.json", res), plot_elasticity(res, out / "elasticity.png")]
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"{res['catenary']}: span {res['span_m'][0]:g}-{res['span_m'][1]:g} m, elasticity "
+              f"{res['min_mm_per_N']:.3f}..{res['max_mm_per_N']:.3f} mm/N (mean {res['mean_mm_per_N']:.3f}), "
+              f"non-uniformity {res['nonuniformity_pct']:.1f} %")
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
 
 
 def _cmd_irregularity(args) -> int:
@@ -298,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             commands = dict(COMMANDS, validate=_cmd_validate, simulate=_cmd_simulate, irregularity=_cmd_irregularity,
-                            reproduce=_cmd_reproduce, configs=_cmd_configs)
+                            elasticity=_cmd_elasticity, reproduce=_cmd_reproduce, configs=_cmd_configs)
             lock = None
             if args.command not in NO_OUT_GUARD:  # train checks its config, then guards --out itself
                 from .io import prepare_out_dir

@@ -48,3 +48,33 @@ def test_elasticity_is_physical(en_cat, sim_default):
     e_sup, e_mid = system.static_flexibility(x_sup), system.static_flexibility(x_mid)
     assert 0 < e_sup < e_mid  # stiffer at the support than at mid-span
     assert 0.1e-3 < e_mid < 2e-3  # 0.1–2 mm/N: the range of real catenaries
+
+
+def test_elasticity_along_a_span_against_the_taut_string_estimate(tmp_path, capsys):
+    """cpvt elasticity on EN 50318: symmetric about mid-span (symmetric droppers, supports and
+    steady arms), and at mid-span (a dropper) close to two taut strings in parallel,
+    L / (4 (T_c + T_m)), plus the messenger supports' springs (half the force on each):
+    0.427 mm/N. The model is softer, not stiffer: the 300 N/m steady arms let the contact
+    wire rise at the supports, which the parallel-string picture pins; its bending
+    stiffness is small. So the model's value lies above the estimate, within 20 %
+    (measured 0.463 mm/N, +8 %)."""
+    import json
+
+    import numpy as np
+
+    from cpvt_env.cli import main
+    from cpvt_env.elasticity import elasticity
+
+    r = elasticity("en50318", 121)
+    e = np.array(r["elasticity_mm_per_N"])
+    assert np.abs(e - e[::-1]).max() < 1e-9 * e.max()
+    estimate = (60.0 / (4 * (20000.0 + 16000.0)) + 1.0 / (2 * 50000.0)) * 1e3
+    assert 1.0 < e[60] / estimate < 1.2
+    # softest near mid-span, stiffest near a support (at its first dropper, 5 m in: the contact wire
+    # itself rests on a 300 N/m steady arm at the support)
+    assert 40 <= e.argmax() <= 80 and min(e.argmin(), 120 - e.argmin()) <= 12
+    assert r["nonuniformity_pct"] == pytest.approx(100 * (e.max() - e.min()) / (e.max() + e.min()))
+    assert main(["elasticity", "--catenary", "en50318", "--points", "31", "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["x_m"]) == 31 and (tmp_path / "elasticity.png").is_file()
+    assert main(["elasticity", "--points", "2", "--out", str(tmp_path / "b")]) == 2
