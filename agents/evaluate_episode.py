@@ -17,6 +17,11 @@ def run_episode(env, controller, seed: int) -> dict:
             break
     if term:
         raise RuntimeError(f"episode failed: {info.get('failure')}")
+    if "metrics" not in info:
+        from cpvt_env.errors import InputError
+
+        raise InputError("final_metrics: an evaluation needs the episode's final metrics (final_metrics=True)"
+                         + (f"; {info['failure']}" if "failure" in info else ""))
     u = env.unwrapped
     h = u.sim.histories(u.controlled_index)  # the controlled pantograph's force and position
     return {"metrics": info["metrics"], "actuator_force_N": np.asarray(info["actuator_force_N_history"]),

@@ -134,8 +134,15 @@ class FeedforwardSchedule(Controller):
         frac = pos - int(pos)
         return (1.0 - frac) * row[k] + frac * row[(k + 1) % self.bins]
 
+    def fit(self, env, seed: int = 0):
+        """Nothing to fit; records the env's actuator force limit (the command saturates there,
+        whatever limit the schedule was fitted for)."""
+        self._env_max = float(env.unwrapped.actuator["max_force_N"])
+        return self
+
     def predict(self, obs):
-        return np.array([min(1.0, max(-1.0, self.command_N(obs) / self.max_force))], np.float32)
+        env_max = getattr(self, "_env_max", self.max_force)
+        return np.array([min(1.0, max(-1.0, self.command_N(obs) / env_max))], np.float32)
 
     def save(self, path) -> None:
         np.savez(path, speeds_kmh=self.speeds, tables=self.tables, span_m=self.span_m, lead_s=self.lead_s,

@@ -122,7 +122,17 @@ class SB3Controller(Controller):
         a = np.asarray(a, np.float32).reshape(1)
         if self.schedule is not None:
             a = np.array([residual_command(u_ff, a[0], self.scale)[1]], np.float32)
+            env_max = getattr(self, "_env_max", None)
+            if env_max is not None and env_max != self.schedule.max_force:
+                # the command in N (the residual arithmetic works in fractions of the schedule's limit)
+                # saturates at this env's actuator limit instead of being scaled by it
+                a = np.clip(a * np.float32(self.schedule.max_force / env_max), -1.0, 1.0).astype(np.float32)
         return a
+
+    def fit(self, env, seed: int = 0):
+        """Nothing to fit; records the env's actuator force limit (see :meth:`predict`)."""
+        self._env_max = float(env.unwrapped.actuator["max_force_N"])
+        return self
 
 
 class _Stats:

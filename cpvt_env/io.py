@@ -134,15 +134,16 @@ class OutDirLock:
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
-                owner = _lock_owner(self.path)
-                if owner is not None and _alive(owner):
+                owner, started = _lock_owner(self.path)
+                if owner is not None and _alive(owner) and (started is None or started == _proc_start(owner)):
                     raise InputError(f"{option} {out}: another command (pid {owner}) is writing there; "
-                                     f"wait for it or choose another {option}") from None
+                                     f"wait for it or choose another {option} (if none is, delete "
+                                     f"{self.path})") from None
                 with contextlib.suppress(OSError):  # stale: its process is gone
                     os.unlink(self.path)
                 continue
             with os.fdopen(fd, "w") as fh:
-                fh.write(json.dumps({"pid": os.getpid(), "command": command}))
+                fh.write(json.dumps({"pid": os.getpid(), "start": _proc_start(os.getpid()), "command": command}))
             self.held = True
             return
         raise InputError(f"{option} {out}: could not take the lock file {self.path.name}")
@@ -171,9 +172,21 @@ class OutDirLock:
 
 
 def _lock_owner(path: Path):
+    """(pid, process start time or None) of a lock file; (None, None) when unreadable."""
     try:
-        return int(json.loads(path.read_text())["pid"])
+        d = json.loads(path.read_text())
+        return int(d["pid"]), d.get("start")
     except (OSError, ValueError, KeyError, TypeError):
+        return None, None
+
+
+def _proc_start(pid: int):
+    """The process's start time in clock ticks since boot (Linux /proc), or None: a pid reused
+    by another process (after a restart) has another start time, so its lock is stale."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return int(fh.read().rsplit(")", 1)[1].split()[19])
+    except (OSError, ValueError, IndexError):
         return None
 
 
@@ -205,6 +218,14 @@ def prepare_out_dir(out, command: str, *, overwrite: bool = False, resume: bool 
     lock.created, lock.command = not existed, command
     try:
         others = [p for p in out.iterdir() if p.name not in (LOCK_NAME,) and not p.name.startswith(".tmp-")]
+        if others and resume and not overwrite:  # resume continues this command's own run, nothing else
+            marker = out / MARKER_NAME
+            prev = command
+            with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+                prev = json.loads(marker.read_text())["command"]
+            if prev != command:
+                raise InputError(f"{option} {out}: holds the results of a 'cpvt {prev}' run, not of "
+                                 f"'cpvt {command}'; --resume continues a run of the same command")
         if others and not (overwrite or resume):
             marker = out / MARKER_NAME
             what = "another run's results"

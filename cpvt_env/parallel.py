@@ -59,6 +59,15 @@ def _run_ray(fn, tasks, jobs, address, done) -> None:
 
     if not ray.is_initialized():
         kw = {"address": address} if address else {"num_cpus": max(int(jobs), 1)}
+        if address and address != "auto":  # an unreachable cluster is refused in seconds (Ray itself retries for minutes)
+            import socket
+
+            host, _, port = address.rpartition(":")
+            try:
+                socket.create_connection((host or "127.0.0.1", int(port)), timeout=5).close()
+            except (OSError, ValueError) as exc:
+                raise InputError(f"--ray-address {address}: no Ray head answers there "
+                                 f"({getattr(exc, 'strerror', None) or exc}); start one with 'ray start --head'") from None
         try:
             ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kw)
         except (ConnectionError, ValueError, RuntimeError) as exc:
@@ -69,4 +78,11 @@ def _run_ray(fn, tasks, jobs, address, done) -> None:
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
         for ref in ready:
-            done(pending.pop(ref), ray.get(ref))
+            try:
+                result = ray.get(ref)
+            except ray.exceptions.RayTaskError as exc:  # the task's own error, not Ray's dump of it
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, BaseException):
+                    raise cause from None
+                raise
+            done(pending.pop(ref), result)

@@ -18,9 +18,10 @@ The passive episodes are cached by content (``--cache DIR``, default
 ``$XDG_CACHE_HOME/cpvt_env/passive``): the key is a hash of the env id, the options
 that change the passive physics (not the observation, reward or actuator options:
 a zero command gives a zero actuator force whatever the lag), the fully resolved
-catenary, pantograph and simulation configs, the speed, class and seed, and the
-package version; so a suite's passive runs are computed once, not once per
-controller.
+catenary, pantograph, simulation (and, on the CPVT model, vehicle and track)
+configs, the speed, class and seed, the package version and a hash of the
+physics package's sources; so a suite's passive runs are computed once, not once
+per controller, and never outlive a change of the simulator.
 """
 
 from __future__ import annotations
@@ -68,8 +69,9 @@ def load_suite(name_or_path: str) -> dict:
                           else f"benchmark suite file not found: {text}")
     cfg = read_yaml_file(path)
     src = str(path)
-    if not isinstance(cfg, dict) or set(cfg) - {"name", "description", "cases"} or "cases" not in cfg:
-        raise ConfigError(f"{src}: a suite has name, description and cases")
+    if not isinstance(cfg, dict) or set(cfg) - {"name", "description", "cases"} or "cases" not in cfg \
+            or not isinstance(cfg.get("name"), str) or not isinstance(cfg.get("description", ""), str):
+        raise ConfigError(f"{src}: a suite has a name (text), a description (text) and cases")
     cases = cfg["cases"]
     if not isinstance(cases, list) or not cases:
         raise ConfigError(f"{src}: cases must be a non-empty list")
@@ -83,6 +85,8 @@ def load_suite(name_or_path: str) -> dict:
         for k in ("name", "env", "speeds_kmh", "episodes"):
             if k not in c:
                 raise ConfigError(f"{where}: missing {k}")
+        if not isinstance(c["name"], str) or not c["name"]:
+            raise ConfigError(f"{where}.name must be a non-empty text, got {c['name']!r}")
         if c["env"] not in ENV_IDS:
             raise ConfigError(f"{where}.env must be one of {', '.join(ENV_IDS)}, got {c['env']!r}")
         sp = c["speeds_kmh"]
@@ -97,8 +101,10 @@ def load_suite(name_or_path: str) -> dict:
             raise ConfigError(f"{where}.track_classes: a list of FRA classes 1..6, and only on the CPVT env")
         if not isinstance(c.get("env_kwargs", {}), dict):
             raise ConfigError(f"{where}.env_kwargs must be a mapping")
-        if c.get("pantograph", "leading") not in ("leading", "trailing"):
-            raise ConfigError(f"{where}.pantograph must be leading or trailing, got {c['pantograph']!r}")
+        controlled = (c.get("env_kwargs") or {}).get("controlled_pantograph", "leading")
+        if c.get("pantograph", controlled) != controlled:
+            raise ConfigError(f"{where}.pantograph is {c['pantograph']!r} but env_kwargs.controlled_pantograph is "
+                              f"{controlled!r}: the scorecard reports the controlled pantograph")
     return cfg
 
 
@@ -118,6 +124,23 @@ def _case_options(case: dict) -> dict:
     return kw
 
 
+_CODE = None
+
+
+def _code_fingerprint() -> str:
+    """Hash of the physics package's sources, so that a cached passive run never outlives a
+    change of the simulator (the version number alone is not bumped by every fix)."""
+    global _CODE
+    if _CODE is None:
+        h = hashlib.sha256()
+        root = Path(cpvt_env.__file__).parent
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+        _CODE = h.hexdigest()[:16]
+    return _CODE
+
+
 def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
     """Content hash of a passive episode (see the module doc)."""
     import gymnasium as gym
@@ -126,9 +149,15 @@ def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         u = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))).unwrapped
+    vt = {}
+    if u.vehicle is not None:  # the coupled model: the vehicle and track configs' contents too
+        from cpvt_env.config import load_config
+
+        vt = {"vehicle": u.vehicle if isinstance(u.vehicle, dict) else load_config("vehicle", u.vehicle),
+              "track": u.track if isinstance(u.track, dict) else load_config("track", u.track)}
     blob = json.dumps({"env": env_id, "options": phys, "catenary": u.cat_cfg, "pantograph": u.pan_cfg,
-                       "simulation": u.sim_cfg, "speed": speed, "class": cls, "seed": seed,
-                       "version": cpvt_env.__version__}, sort_keys=True, default=str)
+                       "simulation": u.sim_cfg, **vt, "speed": speed, "class": cls, "seed": seed,
+                       "version": cpvt_env.__version__, "code": _code_fingerprint()}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
@@ -192,7 +221,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
     row = {
         "case": case["name"], "line": (case.get("env_kwargs") or {}).get("catenary", "en50318"), "line_seed": None,
         "seeds": list(seeds), "speed_kmh": speed, "track_class": cls, "actuator": case.get("actuator", "default"),
-        "pantograph": case.get("pantograph", "leading"), "episodes": len(seeds),
+        "pantograph": (case.get("env_kwargs") or {}).get("controlled_pantograph", "leading"), "episodes": len(seeds),
         "std_reduction_pct": 100.0 * (pstd - cstd) / pstd, "passive_std_N": pstd, "std_N": cstd,
         "mean_shift_N": mean(con, "mean_N") - mean(pas, "mean_N"),
         "raw_std_N": mean(con, "raw_std_N"), "passive_raw_std_N": mean(pas, "raw_std_N"),

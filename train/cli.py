@@ -21,7 +21,8 @@ def register(sub, commands: dict) -> None:
     t.add_argument("--config", required=True, help="configs/train/<algo>_<env>.yaml (NAME or PATH)")
     t.add_argument("--timesteps", type=_int_in("--timesteps", 1, 10**10), default=None,
                    help="total environment steps (default: the config's n_timesteps)")
-    t.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=0, help="training seed")
+    t.add_argument("--seed", type=_int_in("--seed", 0, 2**31 - 1), default=None,
+                   help="training seed (default 0; with --resume the run's own seed)")
     t.add_argument("--out", default=None, help="output directory (default runs/train, or the --resume directory)")
     t.add_argument("--resume", default=None,
                    help="run directory to continue from its latest complete checkpoint (to the total --timesteps)")
@@ -99,7 +100,22 @@ def _cmd_benchmark(args) -> int:
 
     if args.ray_address and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
-    load_suite(args.suite)  # one-line errors before any work
+    suite = load_suite(args.suite)  # one-line errors before any work
+    from cpvt_agents import make_controller
+    from cpvt_train.benchmark import _case_options
+
+    try:
+        ctrl = make_controller(args.controller, args.trust_pickle)
+    except (FileNotFoundError, ValueError) as exc:
+        raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+    for case in suite["cases"]:  # every case's env built once: bad options and speeds as one line
+        kw = dict(ctrl.env_options(), **_case_options(case))
+        if kw.get("final_metrics") is False:
+            raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
+        try:
+            _check_env_options(case["env"], kw, case["speeds_kmh"])
+        except InputError as exc:
+            raise InputError(f"case {case['name']}: {exc}") from None
     seeds = _seed_list(args.seeds) if args.seeds is not None else None
     cache = None if args.no_cache else (args.cache or default_cache())
     try:
@@ -116,7 +132,7 @@ def _cmd_train(args) -> int:
     from cpvt_train.benchmark import check_training_seed
     from cpvt_train.train import train
 
-    for s in (_seed_list(args.seeds) if args.seeds is not None else [args.seed]):
+    for s in (_seed_list(args.seeds) if args.seeds is not None else [args.seed or 0]):
         check_training_seed(s, "--seeds" if args.seeds is not None else "--seed")
 
     if args.seeds is not None:
@@ -171,7 +187,7 @@ def _cmd_evaluate(args) -> int:
         res, traces = evaluate(args.controller, args.env, list(args.speeds), classes,
                                args.episodes, args.seed, env_kwargs=env_kwargs, trust_pickle=args.trust_pickle,
                                jobs=args.jobs, backend=args.backend, ray_address=args.ray_address,
-                               resume_dir=args.out)
+                               resume_dir=args.out, resume=args.resume)
     except (FileNotFoundError, ValueError) as exc:
         raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
     except GymError as exc:  # unknown environment id

@@ -109,6 +109,25 @@ def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes:
     return row, eps, trace
 
 
+def _model_fingerprint(controller_name: str) -> str | None:
+    """Hash of the files behind a controller given as a path (the model, its statistics,
+    schedule and config beside it), so that rows kept by ``--resume`` are those of the
+    same model, not of another one trained since into the same place; None for a name."""
+    import hashlib
+
+    p = Path(controller_name)
+    if not p.exists():
+        return None
+    files = sorted(f for f in (p.iterdir() if p.is_dir() else p.parent.iterdir()) if f.is_file())
+    h = hashlib.sha256()
+    for f in files:
+        if f.name.startswith(".cpvt") or f.suffix == ".lock":
+            continue
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _row_key(speed, cls) -> str:
     return f"{speed!r}/{cls!r}"
 
@@ -119,7 +138,7 @@ PARTIAL = "evaluation.partial.json"
 def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0", speeds=(200, 250, 300, 325),
              track_classes=(1, 3, 6), episodes: int = 1, seed: int = 0, env_kwargs: dict | None = None,
              trust_pickle: bool = False, jobs: int = 1, backend: str = "local", ray_address: str | None = None,
-             resume_dir=None) -> dict:
+             resume_dir=None, resume: bool = True) -> dict:
     """Every (speed, track class) row (see :func:`evaluate_row`), as tasks for
     :func:`cpvt_env.parallel.run_tasks`. With ``resume_dir``, rows completed by an earlier
     call with the same settings (``resume_dir/evaluation.partial.json``) are kept and
@@ -132,12 +151,12 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
     kw = dict(make_controller(controller_name, trust_pickle).env_options(), **(env_kwargs or {}))
-    settings = {"env": env_id, "controller": controller_name, "seed": seed, "episodes": episodes,
-                "env_kwargs": kw}
+    settings = {"env": env_id, "controller": controller_name, "model": _model_fingerprint(controller_name),
+                "version": cpvt_env.__version__, "seed": seed, "episodes": episodes, "env_kwargs": kw}
     grid = [(float(s), c) for s in speeds for c in classes]
     done: dict = {}
     partial = Path(resume_dir) / PARTIAL if resume_dir is not None else None
-    if partial is not None and partial.is_file():
+    if partial is not None and partial.is_file() and resume:
         old = json.loads(partial.read_text())
         if json.loads(json.dumps(old.get("settings"))) == json.loads(json.dumps(settings)):
             done = {k: tuple(v) for k, v in old["rows"].items()}

@@ -37,6 +37,7 @@ seed (up to the checkpoint the two are identical; ``tests/test_hardening.py``).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import importlib.util
 import inspect
@@ -126,7 +127,7 @@ def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | N
     cls = SubprocVecEnv if kind == "subproc" and n > 1 else DummyVecEnv
     return make_vec_env(env_id, n_envs=n, seed=seed, env_kwargs=kwargs, vec_env_cls=cls,
                         monitor_dir=str(monitor_dir) if monitor_dir is not None else None,
-                        monitor_kwargs={"info_keywords": INFO_KEYS},
+                        monitor_kwargs={"info_keywords": INFO_KEYS, "override_existing": not _APPEND_MONITOR[0]},
                         wrapper_class=wrapper, wrapper_kwargs=wrapper_kwargs)
 
 
@@ -437,6 +438,10 @@ def _callbacks(cfg, out_dir: Path, venv, eval_env, n_envs: int, eval_seed: int, 
 
 
 EVAL_SEED_OFFSET = 10_000  # evaluation episodes during training: seeds seed + 10000 + i
+_APPEND_MONITOR = [False]  # a run resumed in place appends to its monitor files instead of replacing them
+# what a train run writes into its directory; --overwrite removes these (and only these) first
+RUN_OUTPUTS = ("checkpoints", "eval", "logs", "monitor", "model.zip", "model.policy.pt", "model.json",
+               "model.norm.npz", "vecnormalize.pkl", "feedforward_schedule.npz", "config.yaml")
 LOG_DIR = "logs"
 
 
@@ -478,11 +483,41 @@ def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
     return stem
 
 
-def train(config: str, timesteps: int | None = None, seed: int = 0, out: str | None = None,
+def _check_seeds_not_test(cfg: dict, seed: int) -> None:
+    """Every seed a run uses (its envs seed .. seed + n_envs - 1, its evaluation episodes from
+    seed + 10000, a residual schedule's fit seeds) stays out of cpvt benchmark's test seeds."""
+    from cpvt_train.benchmark import TEST_SEEDS
+
+    n_envs = int(cfg.get("n_envs", 1) or 1)
+    ranges = [("--seed (its envs)", seed, seed + n_envs),
+              ("--seed (its evaluation episodes, seed + 10000 ..)", seed + EVAL_SEED_OFFSET,
+               seed + EVAL_SEED_OFFSET + int(cfg.get("eval_episodes", 0) or 0))]
+    res = cfg.get("residual") or {}
+    if res.get("fit_seed") is not None:
+        n_fit = max(1, len(res.get("speeds_kmh", []) or [1])) * max(1, int(res.get("fit_iterations", 1) or 1))
+        ranges.append(("residual.fit_seed", int(res["fit_seed"]), int(res["fit_seed"]) + n_fit))
+    for what, lo, hi in ranges:
+        if lo < TEST_SEEDS.stop and hi > TEST_SEEDS.start:
+            raise InputError(f"{what}: seeds {lo}..{hi - 1} reach the test seeds {TEST_SEEDS.start}..{TEST_SEEDS.stop - 1} "
+                             f"reserved for cpvt benchmark; choose a seed below {TEST_SEEDS.start - EVAL_SEED_OFFSET - 1000}")
+
+
+def train(config: str, timesteps: int | None = None, seed: int | None = None, out: str | None = None,
           resume: str | None = None, progress: bool = True, overwrite: bool = False) -> Path:
-    """Checks everything, then trains (see the module docstring); returns the final model's path."""
+    """Checks everything, then trains (see the module docstring); returns the final model's path.
+    ``seed`` defaults to 0, or with ``resume`` to the resumed run's seed (another one is refused)."""
     cfg = load_train_config(config)
     src = cfg.get("_source", config)
+    if resume:
+        prev = None
+        with contextlib.suppress(OSError, yaml.YAMLError, TypeError, KeyError, ValueError):
+            prev = int(yaml.safe_load((Path(resume) / "config.yaml").read_text())["seed"])
+        if seed is not None and prev is not None and seed != prev:
+            raise InputError(f"--seed {seed}: the run in {resume} was trained with seed {prev}; resume it with that "
+                             f"seed (or leave --seed out)")
+        seed = prev if seed is None and prev is not None else seed
+    seed = 0 if seed is None else int(seed)
+    _check_seeds_not_test(cfg, seed)
     noise = _check_before_training(cfg, src, resume)
     resume_dir = Path(resume) if resume else None
     stem = _check_resume(cfg, src, resume_dir) if resume_dir is not None else None
@@ -493,6 +528,16 @@ def train(config: str, timesteps: int | None = None, seed: int = 0, out: str | N
         _dry_run(cfg, src, noise)
     n_total = int(timesteps or cfg["n_timesteps"])
     lock = prepare_out_dir(out_dir, "train", overwrite=overwrite, resume=in_place)
+    _APPEND_MONITOR[0] = in_place
+    if overwrite and not in_place:  # replace the earlier run: its checkpoints must not be resumed into this one
+        import shutil
+
+        for name in RUN_OUTPUTS:
+            p = out_dir / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
     try:
         resolved = dict(cfg, n_timesteps=n_total, seed=seed, resumed_from=str(stem) if stem else None)
         resolved.pop("_source", None)
