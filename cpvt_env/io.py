@@ -239,3 +239,15 @@ def prepare_out_dir(out, command: str, *, overwrite: bool = False, resume: bool 
         lock.release()
         raise
     return lock
+
+
+def csv_text(header, rows) -> str:
+    """CSV text (RFC 4180 quoting: a field with a comma, quote or newline stays one field)."""
+    import csv
+    import io as _io
+
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([str(h) for h in header])
+    w.writerows([[str(v) for v in row] for row in rows])  # str() as before: None stays "None"
+    return buf.getvalue()

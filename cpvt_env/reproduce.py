@@ -140,10 +140,9 @@ def write(result: dict, out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     stem = f"table{result['table']}"
     p_json, p_csv = out / f"{stem}.json", out / f"{stem}.csv"
-    from .io import write_json, write_text
+    from .io import csv_text, write_json, write_text
 
     write_json(p_json, result)
     cols = list(dict.fromkeys(k for r in result["rows"] for k in r))  # first-seen order
-    lines = [",".join(cols)] + [",".join(str(r.get(c, "")) for c in cols) for r in result["rows"]]
-    write_text(p_csv, "\n".join(lines) + "\n")
+    write_text(p_csv, csv_text(cols, [[r.get(c, "") for c in cols] for r in result["rows"]]))
     return [p_json, p_csv, plot(result, out / f"{stem}.png")]

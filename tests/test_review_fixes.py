@@ -60,3 +60,13 @@ def test_lock_of_a_reused_pid_is_taken_over(tmp_path):
     lock = prepare_out_dir(out, "simulate")  # our pid, but another start time: a lock from before a restart
     assert lock.held
     lock.release()
+
+
+def test_csv_fields_with_commas_stay_one_field():
+    import csv
+    import io
+
+    from cpvt_env.io import csv_text
+
+    text = csv_text(["case", "value"], [["a, b", 1.5], [None, 2]])
+    assert list(csv.reader(io.StringIO(text))) == [["case", "value"], ["a, b", "1.5"], ["None", "2"]]

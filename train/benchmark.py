@@ -38,7 +38,7 @@ from matplotlib.figure import Figure
 import cpvt_env
 from cpvt_env.config import config_root, read_yaml_file
 from cpvt_env.errors import ConfigError, InputError
-from cpvt_env.io import savefig, write_json, write_text
+from cpvt_env.io import csv_text, savefig, write_json, write_text
 
 TEST_SEEDS = range(1_000_000, 2_000_000)  # episode seeds reserved for scoring; training refuses them
 CASE_KEYS = {"name", "env", "speeds_kmh", "actuator", "env_kwargs", "episodes", "track_classes", "pantograph"}
@@ -281,8 +281,7 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out / "scorecard.json", card)]
     keys = ["case", "speed_kmh", "track_class", "actuator", "pantograph", "episodes", *SCORE_KEYS]
-    paths.append(write_text(out / "scorecard.csv", "\n".join(
-        [",".join(keys)] + [",".join(str(c[k]) for k in keys) for c in card["cases"]]) + "\n"))
+    paths.append(write_text(out / "scorecard.csv", csv_text(keys, [[c[k] for k in keys] for c in card["cases"]])))
     fig = Figure(figsize=(5.5, 3.5))
     ax = fig.subplots()
     for name in dict.fromkeys(c["case"] for c in card["cases"]):

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from scipy.signal import butter, sosfiltfilt
 
 import cpvt_env  # noqa: F401  (registers the ids)
-from cpvt_env.io import savefig, write_json, write_text  # through a temporary file and a rename
+from cpvt_env.io import csv_text, savefig, write_json, write_text  # through a temporary file and a rename
 
 FIT_SEED = 1000
 
@@ -198,7 +198,7 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     p_json, p_csv = out / "evaluation.json", out / "evaluation.csv"
     write_json(p_json, res)
     keys = [k for k in res["rows"][0] if not k.endswith("_ci95")]
-    write_text(p_csv, "\n".join([",".join(keys)] + [",".join(str(r[k]) for k in keys) for r in res["rows"]]) + "\n")
+    write_text(p_csv, csv_text(keys, [[r[k] for k in keys] for r in res["rows"]]))
     paths = [p_json, p_csv]
     if not traces:  # a resumed run whose first row was done before: no trace to plot
         return paths + _reduction_plot(res, out)
