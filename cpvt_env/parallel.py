@@ -44,12 +44,28 @@ def run_tasks(fn: Callable, tasks: Sequence[tuple], jobs: int = 1, backend: str 
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        # spawn: fresh interpreters (no forked numba/torch thread state)
-        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
-            futs = {pool.submit(_call, fn, t): i for i, t in enumerate(tasks)}
-            for f in as_completed(futs):
-                done(futs[f], f.result())
+        import os
+
+        workers = min(jobs, len(tasks))
+        # each worker may use its share of the memory only (cpvt_env.sanity reads this); spawned
+        # workers inherit the environment as it is when they start
+        old_share = os.environ.get(MEMORY_SHARE_ENV)
+        os.environ[MEMORY_SHARE_ENV] = str(workers)
+        try:
+            # spawn: fresh interpreters (no forked numba/torch thread state)
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+                futs = {pool.submit(_call, fn, t): i for i, t in enumerate(tasks)}
+                for f in as_completed(futs):
+                    done(futs[f], f.result())
+        finally:
+            if old_share is None:
+                os.environ.pop(MEMORY_SHARE_ENV, None)
+            else:
+                os.environ[MEMORY_SHARE_ENV] = old_share
     return results
+
+
+MEMORY_SHARE_ENV = "CPVT_MEMORY_SHARE"  # workers sharing this machine's memory (set for local --jobs)
 
 
 def _run_ray(fn, tasks, jobs, address, done) -> None:

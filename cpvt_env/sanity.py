@@ -33,6 +33,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import warnings
@@ -150,15 +151,19 @@ def memory_limit() -> tuple[float | None, str]:
         if not (math.isfinite(gb) and gb > 0):
             raise InputError(f"{MEMORY_LIMIT_ENV} must be a positive number of GiB, got {text!r}")
         return gb * GIB, f"the limit {MEMORY_LIMIT_ENV}={text}"
+    share = 1
+    with contextlib.suppress(ValueError):
+        share = max(1, int(os.environ.get("CPVT_MEMORY_SHARE", "1")))  # local --jobs workers (cpvt_env.parallel)
+    per = f" for each of {share} workers" if share > 1 else ""
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
                 if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0, "available on this machine"
+                    return float(line.split()[1]) * 1024.0 / share, f"available on this machine{per}"
     except (OSError, ValueError, IndexError):
         pass
     try:
-        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")), "free on this machine"
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")) / share, f"free on this machine{per}"
     except (ValueError, OSError, AttributeError):
         return None, "unknown"
 

@@ -70,3 +70,14 @@ def test_csv_fields_with_commas_stay_one_field():
 
     text = csv_text(["case", "value"], [["a, b", 1.5], [None, 2]])
     assert list(csv.reader(io.StringIO(text))) == [["case", "value"], ["a, b", "1.5"], ["None", "2"]]
+
+
+def test_memory_limit_is_shared_between_local_workers(monkeypatch):
+    from cpvt_env.sanity import memory_limit
+
+    monkeypatch.delenv("CPVT_MEMORY_LIMIT_GB", raising=False)
+    monkeypatch.delenv("CPVT_MEMORY_SHARE", raising=False)
+    whole, _ = memory_limit()
+    monkeypatch.setenv("CPVT_MEMORY_SHARE", "4")
+    quarter, where = memory_limit()
+    assert whole is not None and quarter == pytest.approx(whole / 4, rel=0.2) and "4 workers" in where
