@@ -141,14 +141,19 @@ def _code_fingerprint() -> str:
     return _CODE
 
 
-def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
-    """Content hash of a passive episode (see the module doc)."""
+def _passive_env(env_id: str, kw: dict, speed: float, cls):
+    """(env with only the options that shape the passive physics, those options)."""
     import gymnasium as gym
 
     phys = {k: v for k, v in kw.items() if k not in NOT_PHYSICS}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        u = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))).unwrapped
+        env = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {})))
+    return env, phys
+
+
+def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
+    u = env.unwrapped
     vt = {}
     if u.vehicle is not None:  # the coupled model: the vehicle and track configs' contents too
         from cpvt_env.config import load_config
@@ -161,28 +166,36 @@ def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
-def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
-    """The passive episode's figures, from the cache when there (computed and stored otherwise)."""
-    import gymnasium as gym
+def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
+    """Content hash of a passive episode (see the module doc)."""
+    env, phys = _passive_env(env_id, kw, speed, cls)
+    key = _key_of(env, env_id, phys, speed, cls, seed)
+    env.close()
+    return key
 
+
+def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
+    """The passive episode's figures, from the cache when there (computed on the env the key
+    was taken from, and stored, otherwise)."""
     from cpvt_agents import PassiveController
     from cpvt_agents.evaluate_episode import run_episode
     from cpvt_train.evaluate import _episode_figures
 
+    env, phys = _passive_env(env_id, kw, speed, cls)
     path = None
     if cache is not None:
-        path = cache / f"{passive_key(env_id, kw, speed, cls, seed)}.json"
+        path = cache / f"{_key_of(env, env_id, phys, speed, cls, seed)}.json"
         if path.is_file():
             try:
-                return json.loads(path.read_text())
+                fig = json.loads(path.read_text())
+                env.close()
+                return fig
             except (OSError, json.JSONDecodeError):
                 pass  # a damaged entry is recomputed
-    phys = {k: v for k, v in kw.items() if k not in NOT_PHYSICS}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        env = gym.make(env_id, **dict(phys, speed_kmh=speed, **({"track_class": cls} if cls is not None else {})))
         fig = _episode_figures(run_episode(env, PassiveController(), seed))
-        env.close()
+    env.close()
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         write_json(path, fig)
@@ -282,17 +295,11 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
     paths = [write_json(out / "scorecard.json", card)]
     keys = ["case", "speed_kmh", "track_class", "actuator", "pantograph", "episodes", *SCORE_KEYS]
     paths.append(write_text(out / "scorecard.csv", csv_text(keys, [[c[k] for k in keys] for c in card["cases"]])))
-    fig = Figure(figsize=(5.5, 3.5))
-    ax = fig.subplots()
-    for name in dict.fromkeys(c["case"] for c in card["cases"]):
-        rr = [c for c in card["cases"] if c["case"] == name]
-        ax.plot([c["speed_kmh"] for c in rr], [c["std_reduction_pct"] for c in rr], "o-", label=name)
-    ax.set_xlabel("speed (km/h)")
-    ax.set_ylabel("σ reduction vs passive (%)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    p1 = out / "reduction_vs_speed.png"
-    savefig(fig, p1, dpi=100)
+    from cpvt_train.evaluate import reduction_plot
+
+    groups = {name: [c for c in card["cases"] if c["case"] == name]
+              for name in dict.fromkeys(c["case"] for c in card["cases"])}
+    p1 = reduction_plot(groups, out / "reduction_vs_speed.png", size=(5.5, 3.5), fontsize=7)
     fig = Figure(figsize=(8, 3))
     ax = fig.subplots()
     tr = traces[0]

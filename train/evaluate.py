@@ -219,17 +219,22 @@ def write(res: dict, traces: dict, out_dir) -> list[Path]:
     return paths + [p1] + _reduction_plot(res, out)
 
 
-def _reduction_plot(res: dict, out: Path) -> list[Path]:
-    fig = Figure(figsize=(5, 3.5))
+def reduction_plot(groups: dict, path: Path, size=(5, 3.5), fontsize: int = 8) -> Path:
+    """PNG of the σ reduction against speed, one line per ``label: rows`` of ``groups``
+    (rows with ``speed_kmh`` and ``std_reduction_pct``)."""
+    fig = Figure(figsize=size)
     ax = fig.subplots()
-    for cls_ in sorted({r["track_class"] for r in res["rows"]}, key=str):
-        rr = [r for r in res["rows"] if r["track_class"] == cls_]
-        ax.plot([r["speed_kmh"] for r in rr], [r["std_reduction_pct"] for r in rr], "o-",
-                label=f"class {cls_}" if cls_ is not None else "CP")
+    for label, rr in groups.items():
+        ax.plot([r["speed_kmh"] for r in rr], [r["std_reduction_pct"] for r in rr], "o-", label=label)
     ax.set_xlabel("speed (km/h)")
     ax.set_ylabel("σ reduction vs passive (%)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=fontsize)
     fig.tight_layout()
-    p2 = out / "reduction_vs_speed.png"
-    savefig(fig, p2, dpi=100)
-    return [p2]
+    savefig(fig, path, dpi=100)
+    return path
+
+
+def _reduction_plot(res: dict, out: Path) -> list[Path]:
+    groups = {f"class {c}" if c is not None else "CP": [r for r in res["rows"] if r["track_class"] == c]
+              for c in sorted({r["track_class"] for r in res["rows"]}, key=str)}
+    return [reduction_plot(groups, out / "reduction_vs_speed.png")]
