@@ -23,7 +23,7 @@ import yaml
 
 from .errors import ConfigError
 
-CONFIG_KINDS = ("catenary", "pantograph", "simulation", "validation", "vehicle", "track", "bridge", "train")
+CONFIG_KINDS = ("catenary", "pantograph", "simulation", "validation", "vehicle", "track", "bridge", "train", "line")
 
 
 def config_root() -> Path:
