@@ -43,6 +43,18 @@ def _positive_float(name: str):
     return parse
 
 
+def _float_in(name: str, lo: float, hi: float):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise argparse.ArgumentTypeError(f"{name} must be in {lo:g}..{hi:g}, got {text!r}")
+        return v
+    return parse
+
+
 def _speed_list(text: str) -> list[float]:
     parts = [p.strip() for p in text.split(",") if p.strip()]
     if not parts:
@@ -101,12 +113,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of identical pantographs on the catenary (CP model; default 1)")
     s.add_argument("--spacing-m", type=_positive_float("--spacing-m"), default=200.0,
                    help="distance between neighbouring pantographs, m (default 200, with --pantographs >= 2)")
+    s.add_argument("--line", default=None,
+                   help="line config NAME (configs/line/NAME.yaml) or PATH: run along a whole line of tension "
+                        "sections (--seed is the line's seed; --catenary does not apply)")
+    s.add_argument("--length-km", type=_float_in("--length-km", 0.6, 60.0), default=None,
+                   help="line length, km (with --line; default: the line config's length_m)")
     s.add_argument("--out", default="runs/simulate", help="output directory (default runs/simulate)")
     s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     s.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     r = sub.add_parser("reproduce", help="the seed paper's Tables 7-10 beside ours")
     r.add_argument("table", choices=["table7", "table8", "table9", "table10"])
     r.add_argument("--speeds", type=_speed_list, default=None, help="subset of 200,250,300,325")
+    r.add_argument("--catenary", default="re250_like", help="catenary config NAME or PATH (default re250_like; "
+                   "re250_stitched_like: with stitch wires)")
     r.add_argument("--pantograph", default="dsa380_seed", help="pantograph config (default dsa380_seed)")
     r.add_argument("--out", default="runs/reproduce", help="output directory")
     r.add_argument("--json", action="store_true", help="print the JSON to stdout")
@@ -136,6 +155,17 @@ def build_parser() -> argparse.ArgumentParser:
     el.add_argument("--out", default="runs/elasticity", help="output directory (elasticity.json, elasticity.png)")
     el.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     el.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
+    el.add_argument("--without-stitch", action="store_true",
+                    help="remove the catenary's stitch wires (their droppers then hang from the messenger)")
+
+    ln = sub.add_parser("line", help="generate a concrete line (tension sections, overlaps, tolerances)")
+    ln.add_argument("--config", default="realistic", help="line config NAME (configs/line/NAME.yaml) or PATH")
+    ln.add_argument("--seed", type=_int_in("--seed", 0, 2**63 - 1), default=0, help="seed of the line")
+    ln.add_argument("--length-km", type=_positive_float("--length-km"), default=None,
+                    help="line length, km (0.6..60; default: the config's length_m)")
+    ln.add_argument("--out", default="runs/line", help="output directory (line.json, line.png, summary.json)")
+    ln.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
+    ln.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
     return p
 
 
@@ -166,7 +196,7 @@ def _cmd_elasticity(args) -> int:
     from .elasticity import elasticity, plot_elasticity
     from .io import write_json
 
-    res = elasticity(args.catenary, args.points)
+    res = elasticity(args.catenary, args.points, without_stitch=args.without_stitch)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out / "elasticity.json", res), plot_elasticity(res, out / "elasticity.png")]
@@ -176,6 +206,42 @@ def _cmd_elasticity(args) -> int:
         print(f"{res['catenary']}: span {res['span_m'][0]:g}-{res['span_m'][1]:g} m, elasticity "
               f"{res['min_mm_per_N']:.3f}..{res['max_mm_per_N']:.3f} mm/N (mean {res['mean_mm_per_N']:.3f}), "
               f"non-uniformity {res['nonuniformity_pct']:.1f} %")
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
+def _cmd_line(args) -> int:
+    """Generate the line; write line.json, line.png, the static elasticity of every section
+    (elasticity.json with the profiles, elasticity.png; :func:`cpvt_env.line.line_elasticity`,
+    meshed at the default simulation config's element length) and summary.json."""
+    from .config import load_config
+    from .io import write_json
+    from .line import LENGTH_RANGE_M, generate_line, line_elasticity, load_line, plot_line, plot_line_elasticity
+
+    length_m = None
+    if args.length_km is not None:
+        length_m = args.length_km * 1e3
+        lo, hi = LENGTH_RANGE_M
+        if not lo - 1e-6 <= length_m <= hi + 1e-6:
+            raise InputError(f"--length-km must be in {lo / 1e3:g}..{hi / 1e3:g} km, got {args.length_km:g}")
+    line = generate_line(load_line(args.config), args.seed, length_m)
+    out = Path(args.out)
+    paths = [write_json(out / "line.json", line.to_json()), plot_line(line, out / "line.png")]
+    el = line_elasticity(line, load_config("simulation", "default")["element_length_m"])
+    paths += [write_json(out / "elasticity.json", el), plot_line_elasticity(line, el, out / "elasticity.png")]
+    summary = line.summary()
+    summary["elasticity"] = {k: v for k, v in el.items() if k != "profiles"}
+    summary["files"] = [str(p) for p in paths] + [str(out / "summary.json")]
+    paths.append(write_json(out / "summary.json", summary))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        sp = summary["span_m"]
+        print(f"{summary['name']} (seed {args.seed}, catenary {summary['catenary']}): {summary['length_m'] / 1e3:.3f} km, "
+              f"{summary['sections']} sections, {summary['overlaps']} overlaps, {summary['spans']} spans of "
+              f"{sp['min']:.2f}..{sp['max']:.2f} m, {summary['droppers']} droppers, {summary['stitches']} stitch wires")
+        print(f"static elasticity (anchor spans skipped, each section's own wire) {el['min_mm_per_N']:.3f}.."
+              f"{el['max_mm_per_N']:.3f} mm/N, non-uniformity {el['nonuniformity_pct']:.1f} %")
         print("wrote " + ", ".join(str(p) for p in paths))
     return EXIT_OK
 
@@ -214,12 +280,13 @@ def _cmd_reproduce(args) -> int:
             raise InputError(f"--speeds: the paper's tables have whole km/h (200, 250, 300, 325), not {bad[0]:g}")
     speeds = None if args.speeds is None else [int(v) for v in args.speeds]
     if args.jobs == 1 and args.backend == "local":
-        res = reproduce(args.table, speeds, pantograph=args.pantograph, progress=_progress_wanted(args))
+        res = reproduce(args.table, speeds, catenary=args.catenary, pantograph=args.pantograph,
+                        progress=_progress_wanted(args))
     else:  # one task per speed; the rows concatenated in speed order are the sequential run's
         from .reproduce import paper_tables
 
         speeds = speeds or list(paper_tables()["speeds_kmh"])
-        parts = run_tasks(reproduce, [(args.table, [s], "re250_like", args.pantograph) for s in speeds],
+        parts = run_tasks(reproduce, [(args.table, [s], args.catenary, args.pantograph) for s in speeds],
                           args.jobs, args.backend, args.ray_address)
         res = dict(parts[0], rows=[r for part in parts for r in part["rows"]])
     paths = write(res, args.out)
@@ -279,6 +346,10 @@ def _cmd_simulate(args) -> int:
         raise InputError("give either --track-class or --irregularity, not both")
     if args.vehicle is not None and args.pantographs != 1:
         raise InputError("--pantographs: the coupled CPVT model (--vehicle) carries one pantograph")
+    if args.line is not None:
+        return _simulate_line(args)
+    if args.length_km is not None:
+        raise InputError("--length-km needs --line")
     if args.vehicle is None:
         res = simulate(args.catenary, args.pantograph, args.speed, simulation=args.simulation, dt=args.dt,
                        element_length=args.element_length, pantographs=args.pantographs,
@@ -312,6 +383,52 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
+def _simulate_line(args) -> int:
+    """``cpvt simulate --line``: pantographs along a whole line (cpvt_env.line_sim)."""
+    from .line_sim import plot_line_run, simulate_line
+
+    if args.vehicle is not None:
+        raise InputError("--line runs the catenary-pantograph model; --vehicle does not apply")
+    for opt, val, default in (("--catenary", args.catenary, "en50318"), ("--dt", args.dt, None),
+                              ("--element-length", args.element_length, None)):
+        if val != default:
+            raise InputError(f"{opt} does not apply with --line (the line config names its catenary; "
+                             f"numerical settings come from --simulation)")
+    res, line = simulate_line(args.line, args.pantograph, args.speed, seed=args.seed,
+                              length_m=None if args.length_km is None else 1000.0 * args.length_km,
+                              simulation=args.simulation, pantographs=args.pantographs,
+                              spacing_m=args.spacing_m if args.pantographs > 1 else 0.0,
+                              progress=_progress_wanted(args))
+    out = Path(args.out)
+    paths = res.save(out)
+    paths.append(plot_line_run(res, out / "line_run.png"))
+    if args.json:
+        print(json.dumps(res.to_dict(), indent=2))
+        return EXIT_OK
+    info = res.info
+    print(f"{info['line']['name']} (seed {args.seed}, {line.length_m / 1000:.2f} km, {len(line.sections)} sections, "
+          f"{len(line.overlaps)} overlaps) at {args.speed:g} km/h: simulated {res.simulated_s:.1f} s in "
+          f"{res.wall_s:.1f} s (builds {res.build_s:.1f} s), real-time factor "
+          f"{res.simulated_s / max(res.wall_s, 1e-12):.1f}")
+    a, b = info["analysis_m"]
+    print(f"  analysis {a:.0f}-{b:.0f} m (run-in and run-out of {info['run_in_spans']} spans or more)")
+    print(f"  {'pantograph':<22}{'mean N':>9}{'std N':>8}{'max N':>8}{'min N':>8}{'loss %':>8}")
+    for p in res.pantographs:
+        m = p["metrics"]
+        name = p["position"] + (f" {p['offset_m']:g} m" if p["offset_m"] else "")
+        print(f"  {name:<22}{m['mean_N']:>9.2f}{m['std_N']:>8.2f}{m['max_N']:>8.2f}{m['min_N']:>8.2f}"
+              f"{m['loss_pct']:>8.2f}")
+    print(f"  {'overlap (leading)':<22}{'mid m':>9}{'max N':>8}{'min N':>8}{'loss':>8}{'handover m':>12}")
+    for o in res.overlaps:
+        q = o["pantographs"][0]
+        if q is not None:
+            hand = "-" if q["handover_m"] is None else f"{q['handover_m']:.1f}"
+            print(f"  {o['index']:<22}{o['mid_m']:>9.1f}{q['max_N']:>8.2f}{q['min_N']:>8.2f}{q['loss_steps']:>8}"
+                  f"{hand:>12}")
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code (also used by ``python -m cpvt_env``)."""
     try:
@@ -323,7 +440,8 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             commands = dict(COMMANDS, validate=_cmd_validate, simulate=_cmd_simulate, irregularity=_cmd_irregularity,
-                            elasticity=_cmd_elasticity, reproduce=_cmd_reproduce, configs=_cmd_configs)
+                            elasticity=_cmd_elasticity, reproduce=_cmd_reproduce, configs=_cmd_configs,
+                            line=_cmd_line)
             lock = None
             if args.command not in NO_OUT_GUARD:  # train checks its config, then guards --out itself
                 from .io import prepare_out_dir

@@ -207,6 +207,15 @@ CATENARY_SCHEMA = {
         "dropper_shifts_m": Optional(NumList(Num())),
         "steady_arm_scales": Optional(NumList(POS)),
     }),
+    # a stitch (Y) wire at every interior support, centred on it (catenary.layout_from_config)
+    "stitch_wire": Optional({
+        "mass_per_length_kg_per_m": POS,
+        "tension_N": POS,
+        "bending_stiffness_Nm2": POS,
+        "length_m": POS,  # clamp to clamp on the messenger
+        "dropper_offsets_m": NumList(POS, min_len=1, increasing=True),  # stitch droppers' distances from the support
+        "clamp_mass_kg": Optional(NONNEG, 0.0),  # per clamp, on the messenger
+    }),
 }
 
 PANTOGRAPH_SCHEMA = {
@@ -408,6 +417,7 @@ def _check_semantics(kind: str, cfg: dict, shown: str) -> None:
                     f"{shown}: droppers.positions_m[{i}] = {x:g} m lies outside the span (0, {span:g}) m"
                 )
         _check_irregular_spans(cfg, shown)
+        _check_stitch_wire(cfg, shown)
     elif kind == "pantograph":
         aero = cfg["aerodynamic"]
         if aero is not None and aero["stage"] > len(cfg["stages"]):
@@ -460,6 +470,38 @@ def _check_irregular_spans(cfg: dict, shown: str) -> None:
         row = np.concatenate([[starts[s]], drops[s], [starts[s + 1]]])
         if np.any(np.diff(row) <= 0):
             raise ConfigError(f"{shown}: irregular_spans: droppers of span {s + 1} leave their span or change order")
+
+
+def _check_stitch_wire(cfg: dict, shown: str) -> None:
+    """The optional stitch wire: shorter than every span (the stitches of neighbouring
+    supports must not meet), its droppers inside it and between the support and the
+    first messenger dropper on both sides of every support (at the anchors the same
+    offsets carry messenger droppers, see catenary.layout_from_config)."""
+    st = cfg.get("stitch_wire")
+    if not st:
+        return
+    from .catenary import span_layout
+
+    starts, drops = span_layout(cfg)
+    spans = np.diff(starts)
+    L, offs = st["length_m"], st["dropper_offsets_m"]
+    n = len(spans)
+    for s in sorted(range(n), key=lambda s: not 0 < s < n - 1):  # interior spans (two stitches) first
+        span = spans[s]
+        if L >= span:
+            what = ("would overlap the stitch at the neighbouring support" if 0 < s < n - 1
+                    else "is not shorter than the span")
+            raise ConfigError(f"{shown}: stitch_wire.length_m = {L:g} m {what} (span {s + 1} is {span:g} m)")
+    for j, o in enumerate(offs):
+        if o >= 0.5 * L:
+            raise ConfigError(f"{shown}: stitch_wire.dropper_offsets_m[{j}] = {o:g} m lies outside the stitch wire "
+                              f"(its clamps are {0.5 * L:g} m from the support)")
+    for s in range(n):
+        first, last = drops[s][0] - starts[s], starts[s + 1] - drops[s][-1]
+        gap = min(first, last)
+        if offs[-1] >= gap:
+            raise ConfigError(f"{shown}: stitch_wire.dropper_offsets_m[{len(offs) - 1}] = {offs[-1]:g} m reaches the "
+                              f"first messenger dropper of span {s + 1} ({gap:g} m from its support)")
 
 
 def override(cfg: dict, where: str, **values: Any) -> dict:

@@ -3,36 +3,78 @@ along a span, and its non-uniformity ``(max - min) / (max + min)`` in % (EN 5011
 measure of how even a catenary is; a stitch wire exists to lower it).
 
 ``elasticity(catenary, points=121)`` evaluates it on the first of the two central spans
-(away from the anchors' influence) by unit-load solves on the assembled static
-stiffness (:meth:`~cpvt_env.system.CoupledSystem.static_flexibility`).
+(away from the anchors' influence) from the catenary's static stiffness ``K`` alone
+(all droppers taut, the anchors' pinned DOFs decoupled): a unit upward force at ``x``
+is distributed on the contact wire's DOFs by the Hermite shape functions
+(:meth:`~cpvt_env.structure.BeamStructure.shape_at`), ``K`` is factorised once and all
+positions are solved as one multi-right-hand-side solve. No dynamic system is built,
+so it works for any assembled catenary (stitched ones included).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
-from .simulation import get_system, resolve_configs
+from .errors import InputError
 
 
-def elasticity(catenary="en50318", points: int = 121, simulation="default") -> dict:
-    """``{"catenary", "span_m": [start, end], "x_m", "elasticity_mm_per_N", "min_mm_per_N",
-    "max_mm_per_N", "mean_mm_per_N", "nonuniformity_pct"}`` along the span (``points`` >= 3 positions,
-    supports included)."""
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 3 <= points <= 10_000:
-        from .errors import InputError
+def flexibility(cat, xs) -> np.ndarray:
+    """Static uplift (m) of the contact wire at each position ``xs`` (m) per newton of
+    upward force there, from ``cat.K`` (pinned DOFs held at zero)."""
+    xs = np.atleast_1d(np.asarray(xs, dtype=float))
+    shapes = [cat.shape_at(float(x)) for x in xs]
+    F = np.zeros((cat.n_dof, len(xs)))
+    for j, (dofs, N) in enumerate(shapes):
+        F[dofs, j] += N
+    F[cat.fixed_dofs] = 0.0
+    U = spla.splu(sp.csc_matrix(cat.K)).solve(F)
+    U[cat.fixed_dofs] = 0.0
+    return np.array([N @ U[dofs, j] for j, (dofs, N) in enumerate(shapes)])
 
-        raise InputError(f"points must be a whole number in 3..10000, got {points!r}")
-    system = get_system(*resolve_configs(catenary, "en50318", simulation))
-    cat = system.cat
-    n_span = cat.config["spans"]["number"]
+
+def catenary_elasticity(cat, points: int = 121, name: str | None = None) -> dict:
+    """The :func:`elasticity` result of an assembled :class:`~cpvt_env.catenary.Catenary`."""
+    n_span = cat.n_span
     first = max(1, n_span // 2)
     xa, xb = cat.span_bounds(first, first)
     xs = np.linspace(xa, xb, int(points))
-    e = np.array([system.static_flexibility(float(x)) for x in xs]) * 1e3  # mm/N
+    e = flexibility(cat, xs) * 1e3  # mm/N
     lo, hi = float(e.min()), float(e.max())
-    return {"catenary": cat.config.get("name", str(catenary)), "span_m": [float(xa), float(xb)],
+    return {"catenary": name or cat.layout.name, "span_m": [float(xa), float(xb)],
             "x_m": xs.tolist(), "elasticity_mm_per_N": e.tolist(), "min_mm_per_N": lo, "max_mm_per_N": hi,
             "mean_mm_per_N": float(e.mean()), "nonuniformity_pct": 100.0 * (hi - lo) / (hi + lo)}
+
+
+def elasticity(catenary="en50318", points: int = 121, simulation="default", without_stitch: bool = False) -> dict:
+    """``{"catenary", "span_m": [start, end], "x_m", "elasticity_mm_per_N", "min_mm_per_N",
+    "max_mm_per_N", "mean_mm_per_N", "nonuniformity_pct"}`` along the span (``points`` >= 3 positions,
+    supports included). ``catenary`` is a config NAME, PATH or dict (meshed with the
+    simulation config's ``element_length_m``) or an assembled Catenary; ``without_stitch``
+    removes the stitch wires first (their droppers then hang from the messenger)."""
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 3 <= points <= 10_000:
+        raise InputError(f"points must be a whole number in 3..10000, got {points!r}")
+    from .catenary import Catenary, build_catenary_layout, layout_from_config
+    from .catenary import without_stitch as drop_stitch
+
+    if isinstance(catenary, Catenary):
+        if without_stitch and catenary.layout.stitches:
+            raise InputError("without_stitch needs a catenary config, not an assembled stitched catenary")
+        return catenary_elasticity(catenary, points)
+    from .config import load_config, validate_config
+
+    def get(kind, spec):
+        if isinstance(spec, dict):
+            return validate_config(kind, spec, spec.get("_source") or f"{kind}=<dict>")
+        return load_config(kind, spec)
+
+    cat_cfg, sim_cfg = get("catenary", catenary), get("simulation", simulation)
+    layout = layout_from_config(cat_cfg)
+    if without_stitch:
+        layout = drop_stitch(layout)
+    cat = build_catenary_layout(layout, sim_cfg["element_length_m"])
+    return catenary_elasticity(cat, points, name=layout.name)
 
 
 def plot_elasticity(res: dict, path):

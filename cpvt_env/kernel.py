@@ -57,17 +57,22 @@ KernelData = namedtuple(
     "KernelData",
     [
         "coef",  # (7,) dt, alpha_m, alpha_f, gamma, beta, rayleigh_mass, rayleigh_stiff
-        "MU", "ML", "KU", "KL",  # (BW+1, n) mass / stiffness diagonals aligned by row: XU[d, i] = X[i, i+d], XL[d, i] = X[i, i-d]
-        "Lrow", "Lcol", "Dinv",  # (BW+1, n) unit-lower LDL^T factor: Lrow[d, i] = L[i, i-d], Lcol[d, i] = L[i+d, i]; (n,) 1/D
+        "MU", "ML", "KU", "KL",  # (bw+1, n) mass / stiffness diagonals aligned by row: XU[d, i] = X[i, i+d], XL[d, i] = X[i, i-d]
+        "Lrow", "Lcol", "Dinv",  # (bw+1, n) unit-lower LDL^T factor: Lrow[d, i] = L[i, i-d], Lcol[d, i] = L[i+d, i]; (n,) 1/D
+        "seg",  # (n_seg, 3) int: the band profile as segments of rows [start, end) with half bandwidth 5 or 7
         "Mp", "Cp", "Kp", "Apinv",  # (p, p) body matrices and inverse effective matrix
-        "xn",  # (n_node,) node positions, m (beam 1 DOFs of node k: 4k (w), 4k+1 (theta))
-        "zs",  # (n_node, 2) surface profile of beam 1 seen by the contacts: height (m) and slope
-        "Zc_start", "Zc",  # (n_node,) int, (n_node, 2, Lw): windowed inverse columns of beam-1 w, theta DOFs
+        "xn",  # (n_node,) contact-line node positions, m (every contact line's nodes, line after line)
+        "ln_dof",  # (n_node, 2) int: w and theta DOF of each contact-line node
+        "ln_ptr",  # (n_line + 1,) int: line l holds nodes ln_ptr[l] .. ln_ptr[l+1] - 1
+        "zs",  # (n_node, 2) surface profile of the contact lines seen by the contacts: height (m) and slope
+        "Zc_start", "Zc",  # (n_node,) int, (n_node, 2, Lw): windowed inverse columns of the nodes' w, theta DOFs
         "Zd_start", "Zd",  # (n_drop,) int, (n_drop, Lwd): windowed inverse columns of bar vectors
         "d_lo", "d_up",  # (n_drop,) int: beam-1 and beam-2 w DOF of each bar (dropper)
         "d_delta0",  # (n_drop,) static elongation N0 / k_t, m
         "d_dk",  # (n_drop,) k_t - k_c, N/m
         "c_dof",  # (n_c,) int: body DOF of each contact
+        "c_line",  # (n_c,) int: contact line each contact runs on
+        "c_opt",  # (n_c,) int: 1 = the contact is absent (no force) off its line's ends; 0 = off the ends ends the run
         "c_off",  # (n_c,) m: position of each contact relative to the reference point x0 + v t
         "c_sign",  # (n_c,) +1 (body below the beam) or -1 (body above)
         "c_k",  # (n_c,) N/m penalty stiffness
@@ -82,7 +87,7 @@ KernelState = namedtuple(
         "up", "vp", "ap",  # (p,) body state
         "fs",  # (8,) floats: t, x0 (reference point at t = 0), speed (the rest spare)
         "ist",  # (8,) ints: step, -, -, iterations_total, loss_steps, max_iter, status, n_slack
-        "c_elem",  # (n_c,) int: element of each contact now
+        "c_elem",  # (n_c,) int: element of each contact now (its first node's index in xn)
         "c_pelem",  # (n_c,) int: element of each contact at the previous step
         "c_lam",  # (n_c,) contact forces of the previous step, N
         "c_N",  # (n_c, 4) shape weights of the previous contact points
@@ -104,7 +109,7 @@ Histories = namedtuple(
         "x",  # (m,) reference position x0 + v t, m
         "lam",  # (m, n_c) contact forces, N
         "y",  # (m, p) body displacements, m
-        "w",  # (m, n_c) beam surface height at each contact (zs + w), m
+        "w",  # (m, n_c) beam surface height at each contact (zs + w; 0 while an optional contact is absent), m
         "rec",  # (m, n_rec) recorded beam DOFs, m
         "slack",  # (m,) int: slack bars
         "iters",  # (m,) int: active-set iterations
@@ -146,7 +151,7 @@ I_STEP, I_ITERS, I_LOSS, I_MAXIT, I_STATUS, I_NSLACK = 0, 3, 4, 5, 6, 7
 STATUS_OK, STATUS_NONFINITE, STATUS_NOCONV, STATUS_OFF_END = 0, 1, 2, 3
 C_NSTEPS, C_HOFF, C_DONE = 0, 1, 2  # columns of the per-run control array of advance_runs
 
-BW = 5  # half bandwidth the kernel is compiled for (interleaved 2-beam layout); smaller bands are zero-padded
+BW = 8  # padding of the predictor arrays x1, x2: the largest half bandwidth a structure may have
 MAX_ACTIVE_SET_ITERS = 50
 BLOWUP_M = 5.0  # m: a body or beam displacement this large is a numerical blow-up
 
@@ -184,14 +189,6 @@ def _solve_small(A, b, m):
 
 
 @njit(cache=True)
-def _inv_entry(D, d_row, d_col):
-    """Entry (d_row, d_col) of the inverse effective matrix for beam-1 DOF ``d_col``."""
-    node = d_col // 4
-    col = d_col % 4
-    return _window_value(D.Zc_start[node], D.Zc[node, col], d_row)
-
-
-@njit(cache=True)
 def workspace(D, S):
     """Scratch arrays of one subsystem's step (allocated once per driver call)."""
     p = S.up.shape[0]
@@ -216,7 +213,8 @@ def workspace(D, S):
     rp = np.zeros(p)
     vtp = np.zeros(p)
     utp = np.zeros(p)
-    return (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp)
+    present = np.zeros(n_c, np.bool_)
+    return (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp, present)
 
 
 # ---------------------------------------------------------------------------
@@ -225,15 +223,30 @@ def workspace(D, S):
 @njit(cache=True, fastmath={"contract"})  # FMA contraction only: no reassociation
 def _contact_geometry(D, S, W, xref):
     """Element, Hermite weights, DOFs and surface height of every contact at ``xref``.
-    Returns False when a contact is off the structure."""
-    Nc, dofs, zsx = W[0], W[1], W[3]
-    n_node = D.xn.shape[0]
+    Returns False when a required contact is off its line; an optional one is absent there
+    (zero weights, ``present[c]`` False)."""
+    Nc, dofs, zsx, present = W[0], W[1], W[3], W[18]
     for c in range(D.c_dof.shape[0]):
         xc = xref + D.c_off[c]
-        if xc > D.xn[n_node - 1] or xc < D.xn[0]:
-            return False
+        first = D.ln_ptr[D.c_line[c]]
+        last = D.ln_ptr[D.c_line[c] + 1] - 1
+        if xc > D.xn[last] or xc < D.xn[first]:
+            if D.c_opt[c] == 0:
+                return False
+            e = first if xc < D.xn[first] else last - 1
+            S.c_elem[c] = e
+            present[c] = False
+            for q in range(4):
+                Nc[c, q] = 0.0
+            dofs[c, 0] = D.ln_dof[e, 0]
+            dofs[c, 1] = D.ln_dof[e, 1]
+            dofs[c, 2] = D.ln_dof[e + 1, 0]
+            dofs[c, 3] = D.ln_dof[e + 1, 1]
+            zsx[c] = 0.0
+            continue
+        present[c] = True
         e = S.c_elem[c]
-        while e < n_node - 2 and xc > D.xn[e + 1]:
+        while e < last - 1 and xc > D.xn[e + 1]:
             e += 1
         S.c_elem[c] = e
         h = D.xn[e + 1] - D.xn[e]
@@ -244,13 +257,118 @@ def _contact_geometry(D, S, W, xref):
         Nc[c, 1] = h * (xi - 2.0 * xi2 + xi3)
         Nc[c, 2] = 3.0 * xi2 - 2.0 * xi3
         Nc[c, 3] = h * (xi3 - xi2)
-        dofs[c, 0] = 4 * e
-        dofs[c, 1] = 4 * e + 1
-        dofs[c, 2] = 4 * e + 4
-        dofs[c, 3] = 4 * e + 5
+        dofs[c, 0] = D.ln_dof[e, 0]
+        dofs[c, 1] = D.ln_dof[e, 1]
+        dofs[c, 2] = D.ln_dof[e + 1, 0]
+        dofs[c, 3] = D.ln_dof[e + 1, 1]
         zsx[c] = (Nc[c, 0] * D.zs[e, 0] + Nc[c, 1] * D.zs[e, 1]
                   + Nc[c, 2] * D.zs[e + 1, 0] + Nc[c, 3] * D.zs[e + 1, 1])
     return True
+
+
+# Band kernels for half bandwidths 5 and 7 (fixed, so that the loops unroll and the last
+# results stay in registers; a row may use fewer diagonals, the band storage holding zeros
+# there). The mat-vec runs over the whole band storage (a variable extent per row costs more
+# than it saves: it stops the unrolling); the solves run segment by segment, each starting
+# from the values its neighbour left in memory, so results do not depend on the cuts.
+@njit(cache=True, fastmath={"contract"})
+def _matvec5(D, x1, x2, r):
+    """r = -(M x1 + K x2) with the band storage's 5 diagonals (zeros where a row has fewer)."""
+    MU0, KU0 = D.MU[0], D.KU[0]
+    for i in range(r.shape[0]):
+        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
+        for d in range(1, 6):
+            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
+                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
+        r[i] = -acc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _matvec7(D, x1, x2, r):
+    """r = -(M x1 + K x2) with the band storage's 7 diagonals (zeros where a row has fewer)."""
+    MU0, KU0 = D.MU[0], D.KU[0]
+    for i in range(r.shape[0]):
+        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
+        for d in range(1, 8):
+            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
+                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
+        r[i] = -acc
+
+
+@njit(cache=True)
+def _before(a, i):
+    return a[i] if i >= 0 else 0.0
+
+
+@njit(cache=True, fastmath={"contract"})
+def _forward5(Lrow, r, anew, i0, i1):
+    """Unit-lower solve L y = r over rows i0..i1-1 (y in anew; rows before i0 already done)."""
+    L1, L2, L3, L4, L5 = Lrow[1], Lrow[2], Lrow[3], Lrow[4], Lrow[5]
+    y1, y2, y3, y4, y5 = (_before(anew, i0 - 1), _before(anew, i0 - 2), _before(anew, i0 - 3),
+                          _before(anew, i0 - 4), _before(anew, i0 - 5))
+    for i in range(i0, i1):
+        sacc = r[i] - L5[i] * y5 - L4[i] * y4 - L3[i] * y3 - L2[i] * y2
+        sacc -= L1[i] * y1
+        anew[i] = sacc
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _forward7(Lrow, r, anew, i0, i1):
+    L1, L2, L3, L4, L5, L6, L7 = Lrow[1], Lrow[2], Lrow[3], Lrow[4], Lrow[5], Lrow[6], Lrow[7]
+    y1, y2, y3, y4, y5 = (_before(anew, i0 - 1), _before(anew, i0 - 2), _before(anew, i0 - 3),
+                          _before(anew, i0 - 4), _before(anew, i0 - 5))
+    y6, y7 = _before(anew, i0 - 6), _before(anew, i0 - 7)
+    for i in range(i0, i1):
+        sacc = r[i] - L7[i] * y7 - L6[i] * y6 - L5[i] * y5 - L4[i] * y4 - L3[i] * y3 - L2[i] * y2
+        sacc -= L1[i] * y1
+        anew[i] = sacc
+        y7 = y6
+        y6 = y5
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _backward5(Lcol, Dinv, anew, i0, i1):
+    """x = D^-1 y - L^T x over rows i1-1 down to i0 (rows after i1 already done; anew is
+    padded with zeros past the last row)."""
+    C1, C2, C3, C4, C5 = Lcol[1], Lcol[2], Lcol[3], Lcol[4], Lcol[5]
+    y1, y2, y3, y4, y5 = anew[i1], anew[i1 + 1], anew[i1 + 2], anew[i1 + 3], anew[i1 + 4]
+    for i in range(i1 - 1, i0 - 1, -1):
+        sacc = anew[i] * Dinv[i] - C5[i] * y5 - C4[i] * y4 - C3[i] * y3 - C2[i] * y2
+        sacc -= C1[i] * y1
+        anew[i] = sacc
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
+
+
+@njit(cache=True, fastmath={"contract"})
+def _backward7(Lcol, Dinv, anew, i0, i1):
+    C1, C2, C3, C4, C5, C6, C7 = Lcol[1], Lcol[2], Lcol[3], Lcol[4], Lcol[5], Lcol[6], Lcol[7]
+    y1, y2, y3, y4, y5 = anew[i1], anew[i1 + 1], anew[i1 + 2], anew[i1 + 3], anew[i1 + 4]
+    y6, y7 = anew[i1 + 5], anew[i1 + 6]
+    for i in range(i1 - 1, i0 - 1, -1):
+        sacc = anew[i] * Dinv[i] - C7[i] * y7 - C6[i] * y6 - C5[i] * y5 - C4[i] * y4 - C3[i] * y3 - C2[i] * y2
+        sacc -= C1[i] * y1
+        anew[i] = sacc
+        y7 = y6
+        y6 = y5
+        y5 = y4
+        y4 = y3
+        y3 = y2
+        y2 = y1
+        y1 = sacc
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -260,23 +378,20 @@ def _rhs(D, S):
     (x1, x2 are part of the state: set by the previous step's update loop, or by
     System.new_state for a fresh state, so results do not depend on how a run is chunked.)"""
     af = D.coef[2]
-    x1, x2, r = S.x1, S.x2, S.r
-    MU0, KU0 = D.MU[0], D.KU[0]
-    for i in range(S.u.shape[0]):
-        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
-        for d in range(1, BW + 1):
-            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
-                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
-        r[i] = -acc
+    if D.MU.shape[0] == 6:
+        _matvec5(D, S.x1, S.x2, S.r)
+    else:
+        _matvec7(D, S.x1, S.x2, S.r)
+    r = S.r
     for c in range(D.c_dof.shape[0]):
         lp = S.c_lam[c]
         if lp != 0.0:
             pe = S.c_pelem[c]
             w = af * D.c_sign[c] * lp
-            r[4 * pe] += w * S.c_N[c, 0]
-            r[4 * pe + 1] += w * S.c_N[c, 1]
-            r[4 * pe + 4] += w * S.c_N[c, 2]
-            r[4 * pe + 5] += w * S.c_N[c, 3]
+            r[D.ln_dof[pe, 0]] += w * S.c_N[c, 0]
+            r[D.ln_dof[pe, 1]] += w * S.c_N[c, 1]
+            r[D.ln_dof[pe + 1, 0]] += w * S.c_N[c, 2]
+            r[D.ln_dof[pe + 1, 1]] += w * S.c_N[c, 3]
     for j in range(D.d_lo.shape[0]):
         if S.slack[j] != 0:
             r[D.d_lo[j]] += af * S.c_prev[j]
@@ -285,7 +400,7 @@ def _rhs(D, S):
 
 @njit(cache=True, fastmath={"contract"})
 def _base_solve(D, S, W):
-    """Base accelerations: L D L^T anew = r (five trailing values kept in registers), and the body's."""
+    """Base accelerations: L D L^T anew = r over the band profile (segments of band 5 or 7), and the body's."""
     dt, am, af, gm, bt = D.coef[0], D.coef[1], D.coef[2], D.coef[3], D.coef[4]
     c1 = (1.0 - af) * dt * (1.0 - gm)
     c2 = dt * dt * (0.5 - bt)
@@ -294,29 +409,16 @@ def _base_solve(D, S, W):
     r, anew, apnew = S.r, S.anew, S.apnew
     vp, up, ap = S.vp, S.up, S.ap
     rp, vtp, utp = W[15], W[16], W[17]
-    L1, L2, L3, L4, L5 = D.Lrow[1], D.Lrow[2], D.Lrow[3], D.Lrow[4], D.Lrow[5]
-    C1, C2, C3, C4, C5 = D.Lcol[1], D.Lcol[2], D.Lcol[3], D.Lcol[4], D.Lcol[5]
-    Dinv = D.Dinv
-    y1 = y2 = y3 = y4 = y5 = 0.0
-    for i in range(n):
-        sacc = r[i] - L5[i] * y5 - L4[i] * y4 - L3[i] * y3 - L2[i] * y2
-        sacc -= L1[i] * y1
-        anew[i] = sacc
-        y5 = y4
-        y4 = y3
-        y3 = y2
-        y2 = y1
-        y1 = sacc
-    y1 = y2 = y3 = y4 = y5 = 0.0
-    for i in range(n - 1, -1, -1):
-        sacc = anew[i] * Dinv[i] - C5[i] * y5 - C4[i] * y4 - C3[i] * y3 - C2[i] * y2
-        sacc -= C1[i] * y1
-        anew[i] = sacc
-        y5 = y4
-        y4 = y3
-        y3 = y2
-        y2 = y1
-        y1 = sacc
+    for g in range(D.seg.shape[0]):  # forward, segment by segment
+        if D.seg[g, 2] == 5:
+            _forward5(D.Lrow, r, anew, D.seg[g, 0], D.seg[g, 1])
+        else:
+            _forward7(D.Lrow, r, anew, D.seg[g, 0], D.seg[g, 1])
+    for g in range(D.seg.shape[0] - 1, -1, -1):  # backward
+        if D.seg[g, 2] == 5:
+            _backward5(D.Lcol, D.Dinv, anew, D.seg[g, 0], D.seg[g, 1])
+        else:
+            _backward7(D.Lcol, D.Dinv, anew, D.seg[g, 0], D.seg[g, 1])
     for i in range(p):
         vtp[i] = vp[i] + c1 * ap[i]
         utp[i] = up[i] + (1.0 - af) * (dt * vp[i] + c2 * ap[i])
@@ -339,7 +441,7 @@ def _active_set(D, S, W):
     """Contact forces and slack-bar corrections of this step (into W's ``lam``, ``cnew``,
     ``slack_new``). Returns the iterations, or -1 when the active set did not settle.
     In ``act`` a value ``-1 - c`` stands for contact ``c`` and ``j >= 0`` for bar ``j``."""
-    (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp) = W
+    (Nc, dofs, p0, zsx, on, Fcc, lam, e0, H, act, Amat, bvec, qsol, cnew, slack_new, rp, vtp, utp, present) = W
     dt, af, bt = D.coef[0], D.coef[2], D.coef[4]
     s_fac = (1.0 - af) * bt * dt * dt
     c2 = dt * dt * (0.5 - bt)
@@ -356,13 +458,16 @@ def _active_set(D, S, W):
             dq = dofs[c, q]
             wc += Nc[c, q] * (u[dq] + dt * v[dq] + c2 * a[dq] + bdt2 * anew[dq])
         p0[c] = D.c_sign[c] * (y - zsx[c] - wc)
-        on[c] = p0[c] > 0.0
+        on[c] = present[c] and p0[c] > 0.0
     for c in range(n_c):
         for c2_ in range(n_c):
             f = D.Apinv[D.c_dof[c], D.c_dof[c2_]]
+            e2 = S.c_elem[c2_]
             for q1 in range(4):
                 for q2 in range(4):
-                    f += Nc[c, q1] * Nc[c2_, q2] * _inv_entry(D, dofs[c, q1], dofs[c2_, q2])
+                    # entry (dofs[c, q1], column q2 of contact c2_'s element) of the inverse
+                    node = e2 + q2 // 2
+                    f += Nc[c, q1] * Nc[c2_, q2] * _window_value(D.Zc_start[node], D.Zc[node, q2 % 2], dofs[c, q1])
             Fcc[c, c2_] = D.c_sign[c] * D.c_sign[c2_] * f
     for j in range(n_drop):
         lo = D.d_lo[j]
@@ -426,6 +531,8 @@ def _active_set(D, S, W):
         # check the active set against the corrected state
         changed = False
         for c in range(n_c):
+            if not present[c]:
+                continue
             pc = p0[c]
             for c2_ in range(n_c):
                 pc -= s_fac * Fcc[c, c2_] * lam[c2_]
@@ -473,9 +580,11 @@ def _update(D, S, W, t1, iters):
     Lw = D.Zc.shape[2]
     Lwd = D.Zd.shape[1]
     any_lost = False
+    present = W[18]
     for c in range(n_c):
         if lam[c] == 0.0:
-            any_lost = True
+            if present[c]:
+                any_lost = True
             continue
         fl = (1.0 - af) * D.c_sign[c] * lam[c]
         e = S.c_elem[c]
@@ -769,15 +878,44 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
         p, n_c = S.up.shape[0], D.c_dof.shape[0]
         n, n_node, n_drop = S.u.shape[0], D.xn.shape[0], D.d_lo.shape[0]
         where = f"subsystem {s}: "
-        if n != 4 * n_node or D.zs.shape != (n_node, 2) or n_node < 2:
-            raise ValueError(where + "node positions, surface profile and beam DOFs do not match (4 DOFs a node)")
+        if D.zs.shape != (n_node, 2) or D.ln_dof.shape != (n_node, 2) or n_node < 2:
+            raise ValueError(where + "contact-line node positions, surface profile and DOF map do not match")
+        if np.any((D.ln_dof < 0) | (D.ln_dof >= n)):
+            raise ValueError(where + "contact-line DOF outside the beam DOFs")
+        ptr = D.ln_ptr
+        n_line = ptr.shape[0] - 1
+        if n_line < 1 or ptr[0] != 0 or ptr[-1] != n_node or np.any(np.diff(ptr) < 2):
+            raise ValueError(where + "contact lines must partition the nodes, two nodes at least each")
+        for l in range(n_line):
+            if np.any(np.diff(D.xn[ptr[l]:ptr[l + 1]]) <= 0.0):
+                raise ValueError(where + f"contact line {l}: node positions must increase")
+        for name, a in (("c_line", D.c_line), ("c_opt", D.c_opt)):
+            if a.shape != (n_c,):
+                raise ValueError(where + f"{name} does not match the {n_c} contacts")
+        if np.any((D.c_line < 0) | (D.c_line >= n_line)):
+            raise ValueError(where + "contact on a line that does not exist")
         for name, a, size in (("v", S.v, n), ("a", S.a, n), ("r", S.r, n), ("x1", S.x1, n + 2 * BW),
                               ("x2", S.x2, n + 2 * BW), ("anew", S.anew, n + BW)):
             if a.shape != (size,):
                 raise ValueError(where + f"state array {name} has shape {a.shape}, expected ({size},)")
+        bwk = D.Lrow.shape[0] - 1
+        if bwk not in (5, 7):
+            raise ValueError(where + f"band storage of half bandwidth {bwk}: the kernel has 5 and 7")
         for name, a in (("MU", D.MU), ("ML", D.ML), ("KU", D.KU), ("KL", D.KL), ("Lrow", D.Lrow), ("Lcol", D.Lcol)):
-            if a.shape != (BW + 1, n):
-                raise ValueError(where + f"{name} has shape {a.shape}, expected ({BW + 1}, {n})")
+            if a.shape != (bwk + 1, n):
+                raise ValueError(where + f"{name} has shape {a.shape}, expected ({bwk + 1}, {n})")
+        seg = D.seg
+        if seg.ndim != 2 or seg.shape[1] != 3 or seg.shape[0] < 1 or seg[0, 0] != 0 or seg[-1, 1] != n \
+                or np.any(seg[1:, 0] != seg[:-1, 1]) or np.any(seg[:, 1] <= seg[:, 0]) \
+                or np.any((seg[:, 2] != 5) & (seg[:, 2] != 7)) or np.any(seg[:, 2] > bwk):
+            raise ValueError(where + "band segments must partition the rows, with bands 5 or 7 within the storage")
+        if bwk > 5:
+            narrow = np.zeros(n, bool)
+            for g0, g1, band in seg:
+                narrow[g0:g1] = band == 5
+            wide = np.vstack([X[6:, narrow] for X in (D.MU, D.ML, D.KU, D.KL, D.Lrow, D.Lcol)])
+            if np.any(wide != 0.0):
+                raise ValueError(where + "a band-5 segment holds rows with diagonals beyond 5")
         if D.Dinv.shape != (n,):
             raise ValueError(where + "Dinv does not match the beam DOFs")
         for name, a in (("vp", S.vp), ("ap", S.ap), ("apnew", S.apnew), ("fconst", S.fconst), ("fext", S.fext),
@@ -793,9 +931,12 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
                         ("c_pelem", S.c_pelem), ("c_lam", S.c_lam)):
             if a.shape != (n_c,):
                 raise ValueError(where + f"{name} does not match the {n_c} contacts")
-        if S.c_N.shape != (n_c, 4) or np.any((S.c_elem < 0) | (S.c_elem > n_node - 2)) \
-                or np.any((S.c_pelem < 0) | (S.c_pelem > n_node - 2)):
-            raise ValueError(where + "contact element outside the mesh")
+        if S.c_N.shape != (n_c, 4):
+            raise ValueError(where + "contact shape weights must be (contacts, 4)")
+        for c in range(n_c):
+            lo, hi = ptr[D.c_line[c]], ptr[D.c_line[c] + 1] - 2
+            if not (lo <= S.c_elem[c] <= hi and lo <= S.c_pelem[c] <= hi):
+                raise ValueError(where + f"contact {c}: element outside its contact line")
         Lw = D.Zc.shape[2]
         if D.Zc.shape[:2] != (n_node, 2) or D.Zc_start.shape != (n_node,) \
                 or np.any((D.Zc_start < 0) | (D.Zc_start + Lw > n)):

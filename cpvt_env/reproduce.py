@@ -8,6 +8,9 @@ bridge centred on the analysis section, as % differences to CP; Table 10, the
 same with the long viaduct ``viaduct_8x20m``. "range" is max - min of the
 filtered contact force. Table 8 averages five irregularity realisations (seeds
 0-4) and gives their spread, since one realisation moves some figures by a few %.
+``catenary`` (``cpvt reproduce --catenary NAME``) replaces ``re250_like`` in every run,
+e.g. ``re250_stitched_like`` (docs/validation.md, "Table 7 with a stitched Re250-like
+catenary").
 """
 
 from __future__ import annotations

@@ -6,9 +6,10 @@
   memory the machine has available now (``MemAvailable`` of ``/proc/meminfo``,
   else ``os.sysconf``), or ``CPVT_MEMORY_LIMIT_GB`` when that is set. The terms:
 
-  - nodes ≈ line length / element length + supports + droppers (every support
-    and dropper is a node; the exact count of ``build_mesh`` is computed without
-    building it), 4 DOFs per node, plus the body's DOFs;
+  - nodes ≈ line length / element length + supports + droppers (every support,
+    dropper, stitch clamp and stitch dropper is a node; the exact count of
+    ``build_mesh`` is computed without building it), 4 DOFs per node plus 2 per
+    stitch-wire element (a ``stitch_wire`` section), plus the body's DOFs;
   - banded matrices and solver vectors: ``BANDED_DOUBLES_PER_DOF`` doubles per DOF;
   - the windowed columns of the inverse effective matrix: 2 per node plus 1 per
     dropper, each bounded by the structure's length (the window half-width is
@@ -73,16 +74,87 @@ def _span_breaks(cat_cfg: dict) -> tuple[np.ndarray, float, int]:
     return per_span, span * n_span, n_span * len(local)  # intervals of one span (repeated n_span times)
 
 
+def _n_elements(iv: np.ndarray, el: float) -> np.ndarray:
+    return np.maximum(1.0, np.ceil(iv / el - 1e-9))  # the rule of assembly.grid
+
+
+def _elements_between(breaks: np.ndarray, n_el: np.ndarray, a: float, b: float) -> float:
+    """Elements of the grid on ``breaks`` (``n_el`` per interval) between the break points
+    ``a`` and ``b`` (merged points within 1e-6 m, as ``merge_breaks``)."""
+    cum = np.concatenate([[0.0], np.cumsum(n_el)])
+    i, j = np.searchsorted(breaks, [a - 1e-6, b - 1e-6])
+    return float(cum[j] - cum[i])
+
+
+def _stitched_counts(cat_cfg: dict, el: float) -> dict:
+    """:func:`mesh_counts` of a config with a ``stitch_wire`` section (the layout of
+    ``catenary.layout_from_config``): the clamps and the stitch droppers are break points
+    too, the anchor spans carry messenger droppers at the stitch dropper offsets, and every
+    stitch wire adds 2 DOFs per element between its clamps (2 per interior node, 1 at each
+    clamp). Uniform spans are counted per span type (first, interior, last: no arrays of
+    the line's size); irregular spans from the layout (their config lists are that long)."""
+    st = cat_cfg["stitch_wire"]
+    half, offs = 0.5 * float(st["length_m"]), np.array(st["dropper_offsets_m"], dtype=float)
+    n_span = int(cat_cfg["spans"]["number"])
+    n_stitch = max(n_span - 1, 0)
+    from .assembly import merge_breaks
+
+    if cat_cfg.get("irregular_spans"):
+        from .catenary import layout_from_config
+
+        lay = layout_from_config(cat_cfg)
+        pts = [lay.supports_m, lay.droppers_m] + [np.array([s.start_m, s.end_m]) for s in lay.stitches]
+        breaks = merge_breaks(np.concatenate(pts + [s.droppers_m for s in lay.stitches]))
+        iv = np.diff(breaks)
+        n_el = _n_elements(iv, el)
+        stitch_el = sum(_elements_between(breaks, n_el, s.start_m, s.end_m) for s in lay.stitches)
+        n_drop = len(lay.droppers_m) + sum(len(s.droppers_m) for s in lay.stitches)
+        nodes, el_max = 1.0 + float(n_el.sum()), float((iv / n_el).max())
+        length = float(lay.supports_m[-1] - lay.supports_m[0])
+    else:
+        L = float(cat_cfg["spans"]["length_m"])
+        local = [float(v) for v in cat_cfg["droppers"]["positions_m"]]
+
+        def span(left_anchor: bool, right_anchor: bool):  # local break points of one span type
+            pts = [0.0, L] + local + (offs.tolist() if left_anchor else [half] + offs.tolist())
+            pts += (L - offs).tolist() + ([] if right_anchor else [L - half])
+            b = merge_breaks(np.array(pts))
+            return b, _n_elements(np.diff(b), el)
+        types = [((True, True), 1)] if n_span == 1 else \
+            [((True, False), 1), ((False, False), n_span - 2), ((False, True), 1)]
+        nodes, el_max = 1.0, 0.0
+        for (la, ra), count in (t for t in types if t[1]):
+            b, n_el = span(la, ra)
+            nodes += count * float(n_el.sum())
+            el_max = max(el_max, float((np.diff(b) / n_el).max()))
+        stitch_el = 0.0
+        if n_stitch:  # the stitch at support i: the right end of span i - 1 (first or interior), the
+            # left end of span i (last or interior)
+            left = {t: _elements_between(*span(*t), L - half, L) for t in ((True, False), (False, False))}
+            right = {t: _elements_between(*span(*t), 0.0, half) for t in ((False, True), (False, False))}
+            stitch_el = left[True, False] + right[False, True] + \
+                (n_stitch - 1) * (left[False, False] + right[False, False])
+        n_drop = n_span * len(local) + 2 * len(offs) * n_span  # anchor spans' + stitch droppers
+        length = L * n_span
+    return {"nodes": nodes, "supports": n_span + 1, "droppers": n_drop, "length_m": length,
+            "element_max_m": el_max, "n_dof": 4.0 * nodes + 2.0 * stitch_el, "stitches": n_stitch}
+
+
 def mesh_counts(cat_cfg: dict, element_length_m: float) -> dict:
-    """Nodes, supports, droppers, line length (m) and the longest element (m) of the
-    catenary mesh ``build_mesh`` would make (same rule: each interval between supports
-    and droppers in equal elements no longer than ``element_length_m``)."""
+    """Nodes, supports, droppers (every bar: stitch droppers included), line length (m),
+    the longest element (m) and the catenary's DOFs (``n_dof``) of the catenary mesh
+    ``build_mesh`` would make (same rule: each interval between supports, droppers and
+    stitch clamps in equal elements no longer than ``element_length_m``)."""
     el = float(element_length_m)
+    if cat_cfg.get("stitch_wire"):
+        return _stitched_counts(cat_cfg, el)
     iv, length, n_drop = _span_breaks(cat_cfg)
-    n_el = np.maximum(1.0, np.ceil(iv / el - 1e-9))
+    n_el = _n_elements(iv, el)
     repeat = 1 if cat_cfg.get("irregular_spans") else int(cat_cfg["spans"]["number"])
-    return {"nodes": 1 + repeat * float(n_el.sum()), "supports": int(cat_cfg["spans"]["number"]) + 1,
-            "droppers": n_drop, "length_m": length, "element_max_m": float((iv / n_el).max())}
+    nodes = 1 + repeat * float(n_el.sum())
+    return {"nodes": nodes, "supports": int(cat_cfg["spans"]["number"]) + 1,
+            "droppers": n_drop, "length_m": length, "element_max_m": float((iv / n_el).max()),
+            "n_dof": 4.0 * nodes, "stitches": 0}
 
 
 # ----------------------------------------------------------------------------- memory
@@ -99,8 +171,8 @@ class SizeEstimate:
         return float(sum(self.parts.values()))
 
 
-def _structure_parts(nodes: float, n_bar: float, n_body: int, label: str) -> dict:
-    n = 4.0 * nodes
+def _structure_parts(nodes: float, n_bar: float, n_body: int, label: str, n_dof: float | None = None) -> dict:
+    n = 4.0 * nodes if n_dof is None else float(n_dof)  # stitch wires add DOFs beyond 4 per node
     return {f"{label} banded": 8.0 * BANDED_DOUBLES_PER_DOF * (n + n_body),
             f"{label} inverse columns": 8.0 * (2.0 * nodes + n_bar) * n}
 
@@ -118,7 +190,7 @@ def estimate_run(cat_cfg: dict, pan_cfg: dict, sim_cfg: dict, speed_kmh=None, *,
     m = mesh_counts(cat_cfg, sim_cfg["element_length_m"])
     n_p = max(int(pantographs), 1)
     body = len(pan_cfg["stages"]) * n_p
-    parts = _structure_parts(m["nodes"], m["droppers"], body, "catenary")
+    parts = _structure_parts(m["nodes"], m["droppers"], body, "catenary", m["n_dof"])
     dt = float(sim_cfg["time_step_s"])
     steps = 0.0
     if isinstance(speed_kmh, (int, float)) and not isinstance(speed_kmh, bool) and math.isfinite(speed_kmh) \
@@ -135,7 +207,7 @@ def estimate_run(cat_cfg: dict, pan_cfg: dict, sim_cfg: dict, speed_kmh=None, *,
         parts.update(_structure_parts(sleepers * sup["elements_per_bay"], 0.0, 10, "track"))
         if steps:
             parts["track histories"] = _history_bytes(steps, 4, 10, 0)  # the track records no supports
-    n_dof = 4.0 * m["nodes"] + body
+    n_dof = m["n_dof"] + body
     return SizeEstimate(n_dof=n_dof, steps=steps, parts=parts)
 
 

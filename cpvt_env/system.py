@@ -27,6 +27,7 @@ from .kernel import BW, F_SPEED, F_X0, KernelData, KernelState
 from .pantograph import Pantograph, build_pantograph
 
 WINDOW_TOL = 1e-14  # inverse-column entries below this fraction of the column peak are dropped
+LOCAL_PATCH_MARGIN = 800  # DOFs either side of a batch of columns in a patch (>= 4 half widths, checked)
 
 
 class CoupledSystem:
@@ -51,28 +52,34 @@ class CoupledSystem:
         c_dof, c_off, c_sign, c_k = (np.asarray(v) for v in contacts)
         self.contacts = (c_dof.astype(np.int64), c_off.astype(float), c_sign.astype(float), c_k.astype(float))
 
-        bw = bandwidth(st.K)
+        bw = max(bandwidth(st.K), bandwidth(st.M))
         if bw > BW:
             raise ValueError(f"assembled half bandwidth {bw} exceeds the kernel's {BW}")
-        Mb, Kb = to_banded(st.M, BW), to_banded(st.K, BW)
+        bwk = 5 if bw <= 5 else 7  # the kernel's two band widths (5: the classic layout, 7: stitch wires)
+        Mb, Kb = to_banded(st.M, bwk), to_banded(st.K, bwk)
         alpha, beta = st.rayleigh
         Ab = ga.effective(Mb, alpha * Mb + beta * Kb, Kb, dt)
         Ab[0, st.fixed_dofs] = 1.0  # pinned DOFs: decoupled identity rows
         Lb = sla.cholesky_banded(Ab, lower=True)
+        self.Ab = Ab  # effective matrix (lower band storage), for windows of the structure (line_sim)
         self.bandwidth = bw
         Apinv = np.linalg.inv(ga.effective(bd.M, bd.C, bd.K, dt))
-        Zc_start, Zc, Zd_start, Zd, half = self._inverse_windows(Lb)
-        kd = st.dropper_nodes
+        Zc_start, Zc, Zd_start, Zd, half = self._inverse_windows(Lb, Ab)
+        n_drop = len(st.bar_dofs)
+        n_c = len(self.contacts[0])
+        seg = band_segments(sp.csr_matrix(st.M) + sp.csr_matrix(st.K), bwk)
         self.data = KernelData(
             coef=np.array([dt, ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta, alpha, beta]),
-            **_row_aligned(Mb, "M"), **_row_aligned(Kb, "K"), **_ldl(Lb),
+            **_row_aligned(Mb, "M"), **_row_aligned(Kb, "K"), **_ldl(Lb), seg=seg,
             Mp=np.array(bd.M, float), Cp=np.array(bd.C, float), Kp=np.array(bd.K, float), Apinv=Apinv,
-            xn=st.x.copy(), zs=st.z_contact.copy(), Zc_start=Zc_start, Zc=Zc, Zd_start=Zd_start, Zd=Zd,
-            d_lo=(4 * kd).astype(np.int64), d_up=(4 * kd + 2).astype(np.int64),
-            d_delta0=st.dropper_tension0 / st.dropper_k_tension if len(kd) else np.zeros(0),
-            d_dk=(st.dropper_k_tension - st.dropper_k_compression) if len(kd) else np.zeros(0),
-            c_dof=self.contacts[0], c_off=self.contacts[1], c_sign=self.contacts[2], c_k=self.contacts[3],
-            rec_dofs=(4 * st.support_nodes).astype(np.int64),
+            xn=st.x.copy(), ln_dof=st.line_dofs.copy(), ln_ptr=np.array([0, st.n_node], np.int64),
+            zs=st.z_contact.copy(), Zc_start=Zc_start, Zc=Zc, Zd_start=Zd_start, Zd=Zd,
+            d_lo=st.bar_dofs[:, 0].copy(), d_up=st.bar_dofs[:, 1].copy(),
+            d_delta0=st.dropper_tension0 / st.dropper_k_tension if n_drop else np.zeros(0),
+            d_dk=(st.dropper_k_tension - st.dropper_k_compression) if n_drop else np.zeros(0),
+            c_dof=self.contacts[0], c_line=np.zeros(n_c, np.int64), c_opt=np.zeros(n_c, np.int64),
+            c_off=self.contacts[1], c_sign=self.contacts[2], c_k=self.contacts[3],
+            rec_dofs=st.rec_dofs.copy(),
         )
         # one memory layout for every field, so the data of all subsystems share one compiled type
         self.data = KernelData(*(np.ascontiguousarray(a) for a in self.data))
@@ -81,59 +88,99 @@ class CoupledSystem:
         self.build_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------
-    def _inverse_windows(self, Lb: np.ndarray):
-        """Columns of the inverse effective matrix for every beam-1 DOF and every
-        bar vector, truncated to a common window of half width ``half`` DOFs."""
+    def _inverse_windows(self, Lb: np.ndarray, Ab: np.ndarray | None = None):
+        """Columns of the inverse effective matrix for every contact-line DOF and every
+        bar vector, truncated to a common window of half width ``half`` DOFs.
+
+        With ``Ab`` (the effective matrix, lower band storage) the columns are solved on
+        patches of the structure, ``LOCAL_PATCH_MARGIN`` DOFs either side of a batch of
+        columns, instead of on the whole: the columns decay by 1e-14 within ``half`` DOFs,
+        so a patch margin of several ``half`` changes nothing (the windows come out bit for
+        bit the same as from whole-structure solves for the bundled catenaries; tested), and
+        the cost is linear in the length instead of quadratic (long tension sections).
+        Without ``Ab``, or when the columns reach too far for the patches, whole-structure
+        solves."""
         st = self.structure
         n = st.n_dof
         n_node = st.n_node
-        kd = st.dropper_nodes
-        n_drop = len(kd)
+        ld, bd = st.line_dofs, st.bar_dofs
+        n_drop = len(bd)
         fixed = set(int(d) for d in st.fixed_dofs)
-        centres = []  # (centre dof, rhs description)
+        # (dof the column's extent is measured from, dof its window is centred on, rhs description);
+        # both columns of a node share the window centred on its w DOF
+        centres = []
         for node in range(n_node):
-            centres.append((4 * node, [(4 * node, 1.0)]))
-            centres.append((4 * node + 1, [(4 * node + 1, 1.0)]))
+            w, th = int(ld[node, 0]), int(ld[node, 1])
+            centres.append((w, w, [(w, 1.0)]))
+            centres.append((th, w, [(th, 1.0)]))
         for j in range(n_drop):
-            centres.append((4 * kd[j], [(4 * kd[j] + 2, 1.0), (4 * kd[j], -1.0)]))
+            lo, up = int(bd[j, 0]), int(bd[j, 1])
+            centres.append((lo, lo, [(up, 1.0), (lo, -1.0)]))
         batch = 256
+        fixed_arr = np.array(sorted(fixed), dtype=np.int64)
+        if n <= 2 * LOCAL_PATCH_MARGIN + 1:  # a patch would be the whole structure anyway
+            Ab = None
 
         def solved(b0):
-            """Columns ``b0 .. b0 + batch`` of the inverse, (n, <= batch), pinned DOFs zeroed."""
+            """Columns ``b0 .. b0 + batch`` of the inverse on rows ``a .. a + len(Z)``:
+            ``(chunk, Z, a)``, pinned DOFs zeroed."""
             chunk = centres[b0:b0 + batch]
-            R = np.zeros((n, len(chunk)))
-            for c, (_, entries) in enumerate(chunk):
+            dofs = [dof for _, _, entries in chunk for dof, _ in entries]
+            if Ab is None:
+                a, b, L = 0, n, Lb
+            else:
+                a = max(min(dofs) - LOCAL_PATCH_MARGIN, 0)
+                b = min(max(dofs) + LOCAL_PATCH_MARGIN + 1, n)
+                sub = Ab[:, a:b].copy()
+                for d in range(1, sub.shape[0]):
+                    sub[d, b - a - d:] = 0.0  # couplings that leave the patch
+                L = sla.cholesky_banded(sub, lower=True)
+            R = np.zeros((b - a, len(chunk)))
+            for c, (_, _, entries) in enumerate(chunk):
                 for dof, val in entries:
                     if dof not in fixed:
-                        R[dof, c] += val
-            Z = sla.cho_solve_banded((Lb, True), R)
-            Z[list(fixed), :] = 0.0
-            return chunk, Z
+                        R[dof - a, c] += val
+            Z = sla.cho_solve_banded((L, True), R)
+            pinned = fixed_arr[(fixed_arr >= a) & (fixed_arr < b)] - a
+            Z[pinned, :] = 0.0
+            return chunk, Z, a
 
-        # two passes, so that memory stays linear in the line length: the common half width
-        # first, then the windows (the same solves, repeated, instead of every full column kept)
         half = 0
-        for b0 in range(0, len(centres), batch):
-            chunk, Z = solved(b0)
-            for c, (centre, _) in enumerate(chunk):
-                z = Z[:, c]
-                peak = np.abs(z).max()
-                if peak > 0.0:
-                    big = np.nonzero(np.abs(z) > WINDOW_TOL * peak)[0]
-                    half = max(half, int(np.abs(big - centre).max()))
-        Lw = min(2 * half + 1, n)
-
-        def window(z, centre):
-            st = min(max(centre - half, 0), n - Lw)
-            return st, z[st:st + Lw]
-
-        starts = np.zeros(len(centres), np.int64)
-        wins = np.zeros((len(centres), Lw))
-        for b0 in range(0, len(centres), batch):
-            chunk, Z = solved(b0)
-            for c, (centre, _) in enumerate(chunk):
-                i = b0 + c  # both columns of a node share the window centred on its w DOF
-                starts[i], wins[i] = window(Z[:, c], 4 * (i // 2) if i < 2 * n_node else centre)
+        if Ab is None:
+            # two passes, so that memory stays linear in the line length: the common half width
+            # first, then the windows (the same solves, repeated, instead of every full column kept)
+            for b0 in range(0, len(centres), batch):
+                chunk, Z, a = solved(b0)
+                for c, (centre, _, _) in enumerate(chunk):
+                    half = max(half, _extent(Z[:, c], a, centre))
+            Lw = min(2 * half + 1, n)
+            starts = np.zeros(len(centres), np.int64)
+            wins = np.zeros((len(centres), Lw))
+            for b0 in range(0, len(centres), batch):
+                chunk, Z, a = solved(b0)
+                for c, (_, centre, _) in enumerate(chunk):
+                    st = min(max(centre - half, 0), n - Lw)
+                    starts[b0 + c], wins[b0 + c] = st, Z[st - a:st - a + Lw, c]
+        else:
+            # one pass: each column kept on K DOFs either side of its window centre (linear memory)
+            K = LOCAL_PATCH_MARGIN // 2
+            Ls = 2 * K + 1
+            s0 = np.zeros(len(centres), np.int64)
+            kept = np.zeros((len(centres), Ls))
+            for b0 in range(0, len(centres), batch):
+                chunk, Z, a = solved(b0)
+                for c, (centre, wc, _) in enumerate(chunk):
+                    half = max(half, _extent(Z[:, c], a, centre))
+                    st = min(max(wc - K, 0), n - Ls)
+                    s0[b0 + c], kept[b0 + c] = st, Z[st - a:st - a + Ls, c]
+            if 2 * half > K:  # the patches are not wide enough for these columns: solve on the whole
+                return self._inverse_windows(Lb, None)
+            Lw = 2 * half + 1
+            starts = np.zeros(len(centres), np.int64)
+            wins = np.zeros((len(centres), Lw))
+            for i, (_, wc, _) in enumerate(centres):
+                st = min(max(wc - half, 0), n - Lw)
+                starts[i], wins[i] = st, kept[i, st - s0[i]:st - s0[i] + Lw]
 
         Zc_start = np.zeros(n_node, np.int64)
         Zc = np.zeros((n_node, 2, Lw))
@@ -222,7 +269,7 @@ class CoupledSystem:
             dofs, N = st.shape_at(x0 + c_off[c])
             zs = float(st.static_height(x0 + c_off[c])[0])
             geo.append((np.concatenate([dofs, [n + c_dof[c]]]), np.concatenate([-N, [1.0]]), zs))
-        lo, up = 4 * st.dropper_nodes, 4 * st.dropper_nodes + 2
+        lo, up = st.bar_dofs[:, 0], st.bar_dofs[:, 1]
         dk = st.dropper_k_compression - st.dropper_k_tension  # true - linear stiffness when slack
         delta0 = st.dropper_tension0 / st.dropper_k_tension if len(lo) else np.zeros(0)
         K0 = sp.block_diag([st.K, sp.csr_matrix(bd.K)]).tocsr()
@@ -323,6 +370,54 @@ class System(CoupledSystem):
         p1 = self.panto.n_dof
         i = pantograph % self.n_pantographs
         return slice(i * p1, (i + 1) * p1)
+
+
+MIN_SEGMENT_ROWS = 32  # band-5 stretches shorter than this join their band-7 neighbours (fewer switches)
+
+
+def _extent(z: np.ndarray, a: int, centre: int) -> int:
+    """Largest distance (DOFs) from ``centre`` of an entry of column ``z`` (rows ``a ..``)
+    above ``WINDOW_TOL`` of its peak (0 for a zero column)."""
+    peak = np.abs(z).max()
+    if peak == 0.0:
+        return 0
+    big = np.nonzero(np.abs(z) > WINDOW_TOL * peak)[0] + a
+    return int(np.abs(big - centre).max())
+
+
+def band_segments(A: sp.spmatrix, bwk: int) -> np.ndarray:
+    """The band profile of symmetric ``A`` (n x n) as segments ``[start, end, band]`` (n_seg, 3)
+    of consecutive rows whose mat-vec and Cholesky factor stay within half bandwidth ``band``
+    (5 or 7). A row's extent is the larger of its envelope below the diagonal (first non-zero
+    column; the factor keeps the envelope) and the factor's column below it (the last row
+    whose envelope reaches it)."""
+    A = sp.csr_matrix(A)
+    n = A.shape[0]
+    rows = np.arange(n)
+    coo = A.tocoo()
+    first = rows.copy()
+    np.minimum.at(first, coo.row, coo.col)
+    reach = rows.copy()
+    np.maximum.at(reach, first, rows)
+    reach = np.maximum.accumulate(reach)
+    need = np.maximum(rows - first, reach - rows)
+    if need.max(initial=0) > bwk:
+        raise ValueError(f"band profile wider than the storage band {bwk}")
+    band = np.where(need > 5, 7, 5)
+    # runs of equal band; short band-5 runs between wider rows are widened
+    cuts = np.flatnonzero(np.diff(band)) + 1
+    starts, ends = np.concatenate([[0], cuts]), np.concatenate([cuts, [n]])
+    vals = band[starts]
+    for k in range(len(starts)):
+        if vals[k] == 5 and ends[k] - starts[k] < MIN_SEGMENT_ROWS and len(starts) > 1:
+            vals[k] = 7
+    out = []
+    for a, b, v in zip(starts, ends, vals):
+        if out and out[-1][2] == v:
+            out[-1][1] = int(b)
+        else:
+            out.append([int(a), int(b), int(v)])
+    return np.array(out, dtype=np.int64)
 
 
 def _row_aligned(B: np.ndarray, name: str) -> dict:

@@ -197,3 +197,31 @@ def test_history_check_for_runs_on_a_built_system(monkeypatch):
     steps = int(600.0 / (0.001 / 3.6 * 0.001))  # 0.001 km/h
     with pytest.raises(InputError, match=r"run too large: its histories need about 3\d\d GiB \(2\.16e\+09 steps\)"):
         check_history_size([system], steps)
+
+
+# ----------------------------------------------------------------------------- stitched catenaries
+@pytest.mark.parametrize("name", ["re330_like", "re250_stitched_like"])
+@pytest.mark.parametrize("element_length", [0.5, 0.37])
+def test_estimate_counts_stitch_wires(name, element_length):
+    """Stitch wires add DOFs (2 per stitch element) and stitch droppers (bars): the estimate
+    counts them, so the memory check stays conservative for stitched catenaries."""
+    from cpvt_env.catenary import build_catenary
+
+    cfg = load_config("catenary", name)
+    cat = build_catenary(cfg, element_length)
+    m = mesh_counts(cfg, element_length)
+    assert m["n_dof"] >= cat.n_dof and m["droppers"] >= cat.info["n_dropper"]
+    # exact, in fact (0.5 m: re330_like has 5532 DOFs, 4884 without its stitch wires)
+    assert (m["nodes"], m["n_dof"], m["droppers"]) == (len(cat.x), cat.n_dof, cat.info["n_dropper"])
+    assert m["element_max_m"] == pytest.approx(np.diff(cat.x).max(), rel=1e-12)
+    pan, sim = load_config("pantograph", "en50318"), dict(load_config("simulation", "default"),
+                                                         element_length_m=element_length)
+    est = estimate_run(cfg, pan, sim, 300.0)
+    assert est.n_dof >= cat.n_dof + len(pan["stages"])
+    # irregular spans: counted from the layout
+    irr = {k: v for k, v in cfg.items() if k != "_source"}
+    irr["irregular_spans"] = {"span_lengths_m": [55.0 + i for i in range(10)], "dropper_shifts_m": None,
+                              "steady_arm_scales": None}
+    cat = build_catenary(irr, element_length)
+    m = mesh_counts(irr, element_length)
+    assert (m["nodes"], m["n_dof"], m["droppers"]) == (len(cat.x), cat.n_dof, cat.info["n_dropper"])

@@ -1,0 +1,603 @@
+"""Pantographs running along a whole line: tension sections streamed through the one
+compiled driver.
+
+Tension sections are mechanically independent structures: each is anchored at
+both ends, and neighbours meet only through the pantograph head, which touches
+both contact wires in an overlap. So a run simulates only the sections a
+pantograph is on. They are stacked into one block-diagonal structure (one
+contact line per section, each pantograph with one optional contact on each;
+see :mod:`cpvt_env.kernel`): a section joins when the leading pantograph comes
+within ``JOIN_MARGIN_M`` of its first anchor, and leaves when the trailing one
+is that far past its last. A section that has not been touched is exactly at
+its static equilibrium (zero displacement in the linearised model), and one
+that no pantograph can reach again cannot act on the run, so this streaming is
+exact, not an approximation: a section's blocks of the state are copied, never
+recomputed, when the stack changes. Builds (assembly, shape finding,
+factorisation, inverse windows) are cached per section and done when first
+needed; ``wall_s`` includes them.
+
+The active sections sit in the stack's slots in line order (slot ``j`` = the
+``j``-th active section; the contacts, and so the small contact/dropper system of
+each step, keep the same order whether or not other sections are simulated), so
+history column ``slot * n_pantographs + i`` is pantograph ``i``'s contact force
+on whichever section held that slot then (``stack_log``);
+:meth:`LineSimulation.force` sums them and :meth:`LineSimulation.wire_forces`
+sorts them by section.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .analysis import contact_metrics
+from .catenary import _pin, build_catenary_layout
+from .errors import InputError, SimulationError
+from .kernel import (BW, C_DONE, C_HOFF, C_NSTEPS, F_SPEED, F_T, F_X0, I_STATUS, STATUS_NOCONV, STATUS_NONFINITE,
+                     Actuators, Histories, KernelData, KernelState, advance_runs, check_run, new_run_list)
+from .pantograph import build_pantograph
+from .system import CoupledSystem, PantographTrain
+
+JOIN_MARGIN_M = 1.0  # m: a section joins this far before a pantograph can reach it, leaves this far after
+OVERLAP_WINDOW_M = 30.0  # m either side of the crossing point: the overlap's force extremes (issue spec)
+RUN_IN_SPANS = 2  # spans at each end of the line left out of the analysis (at least two, issue spec)
+
+
+class SectionSystem(CoupledSystem):
+    """One tension section with the pantograph train: its catenary (from a
+    :class:`~cpvt_env.layout.CatenaryLayout`) and one contact per pantograph."""
+
+    def __init__(self, layout, body, offsets, sim_cfg: dict):
+        self.layout = layout
+        cat = build_catenary_layout(layout, sim_cfg["element_length_m"])
+        k = sim_cfg["contact_stiffness_N_per_m"]
+        p1 = body.n_dof // len(offsets)
+        contacts = ([i * p1 for i in range(len(offsets))], list(offsets), [1.0] * len(offsets), [k] * len(offsets))
+        super().__init__(cat, body, contacts, sim_cfg)
+        self.cat = cat
+
+
+@dataclass
+class LineResult:
+    """Outcome of a line run: per pantograph, metrics over the whole line and per section
+    and overlap (see :meth:`LineSimulation.result`)."""
+
+    pantographs: list
+    sections: list
+    overlaps: list
+    simulated_s: float
+    wall_s: float
+    build_s: float
+    info: dict = field(default_factory=dict)
+    histories: dict = field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict:
+        return {"pantographs": self.pantographs, "sections": self.sections, "overlaps": self.overlaps,
+                "simulated_s": self.simulated_s, "wall_s": self.wall_s, "build_s": self.build_s, "info": self.info}
+
+    def save(self, out_dir, stem: str = "line_run") -> list:
+        """Write ``stem.json`` (metrics), ``stem.npz`` (histories) and ``stem.csv`` (per step:
+        t, x of the leading pantograph, raw and filtered force of each pantograph), atomically."""
+        import json
+        from pathlib import Path
+
+        from .io import write_csv_array, write_npz, write_text
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / f"{stem}.json", out / f"{stem}.npz", out / f"{stem}.csv"]
+        write_text(paths[0], json.dumps(self.to_dict(), indent=2))
+        write_npz(paths[1], compressed=True, **self.histories)
+        h = self.histories
+        n_p = h["contact_force_N"].shape[1]
+        cols = np.column_stack([h["t_s"], h["x_m"], h["contact_force_N"], h["contact_force_filtered_N"]])
+        header = ",".join(["t_s", "x_m"] + [f"force_N_{i}" for i in range(n_p)]
+                          + [f"force_filtered_N_{i}" for i in range(n_p)])
+        write_csv_array(paths[2], cols, delimiter=",", fmt="%.9g", header=header, comments="")
+        return paths
+
+
+class LineSimulation:
+    """Passive run of ``pantographs`` identical pantographs (``spacing_m`` apart, the leading
+    one first) at ``speed_kmh`` along ``line`` (a :class:`~cpvt_env.line.Line`), from the
+    start of the line (the trailing pantograph at the first anchor) to its end.
+
+    ``pantograph_cfg`` and ``sim_cfg`` are validated configs. ``start_m``: the leading
+    pantograph's start (m; default: the trailing one 0.5 m past the first anchor).
+    ``streaming=False`` simulates every section for the whole run (the reference the
+    streamed run must equal; memory and time grow with the line)."""
+
+    def __init__(self, line, pantograph_cfg: dict, sim_cfg: dict, speed_kmh: float, pantographs: int = 1,
+                 spacing_m: float = 0.0, start_m: float | None = None, streaming: bool = True):
+        t_start = time.perf_counter()
+        if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh) and speed_kmh > 0):
+            raise InputError(f"speed_kmh must be a positive number, got {speed_kmh!r}")
+        if isinstance(pantographs, bool) or not isinstance(pantographs, (int, np.integer)) or pantographs < 1:
+            raise InputError(f"pantographs must be a whole number >= 1, got {pantographs!r}")
+        if pantographs > 1 and not (isinstance(spacing_m, (int, float)) and math.isfinite(spacing_m)
+                                    and spacing_m > 0):
+            raise InputError(f"spacing_m must be a positive number of metres with several pantographs, got {spacing_m!r}")
+        self.line, self.sim_cfg, self.pantograph_cfg = line, sim_cfg, pantograph_cfg
+        self.speed_kmh = float(speed_kmh)
+        self.speed_ms = self.speed_kmh / 3.6
+        self.dt = sim_cfg["time_step_s"]
+        self.n_p = int(pantographs)
+        self.spacing_m = float(spacing_m) if self.n_p > 1 else 0.0
+        self.train_m = (self.n_p - 1) * self.spacing_m
+        self.streaming = bool(streaming)
+        panto = build_pantograph(pantograph_cfg)
+        self.p1 = panto.n_dof
+        self.body = panto if self.n_p == 1 else PantographTrain(panto, self.n_p)
+        self.offsets = [-i * self.spacing_m for i in range(self.n_p)]
+        self.bounds = np.array([[s.start_m, s.end_m] for s in line.sections])
+        first, last = float(self.bounds[0, 0]), float(self.bounds[-1, 1])
+        if last - first <= self.train_m + 2 * RUN_IN_SPANS * float(line.spans_m.max()) * 2:
+            raise InputError(f"the line ({last - first:.0f} m) is too short for the train ({self.train_m:g} m) "
+                             f"and a run-in and run-out of {RUN_IN_SPANS} spans at each end")
+        self.x0 = first + self.train_m + 0.5  # default: the trailing pantograph just past the first anchor
+        if start_m is not None:
+            if not (isinstance(start_m, (int, float)) and first + self.train_m <= start_m < last - 1.0):
+                raise InputError(f"start_m must be in [{first + self.train_m:g}, {last - 1.0:g}) m "
+                                 f"(the whole train on the line), got {start_m!r}")
+            self.x0 = float(start_m)
+        self.x_end = last - 0.5
+        self.total_steps = int((self.x_end - self.x0) / (self.speed_ms * self.dt))
+        self._systems: dict[int, SectionSystem] = {}
+        self.build_s = 0.0
+        self.n_slots = self._max_active()
+        m = self.total_steps + 1
+        n_c = self.n_slots * self.n_p
+        p = self.body.n_dof
+        self.hist = Histories(t=np.zeros(m), x=np.zeros(m), lam=np.zeros((m, n_c)), y=np.zeros((m, p)),
+                              w=np.zeros((m, n_c)), rec=np.zeros((m, 0)), slack=np.zeros(m, np.int64),
+                              iters=np.zeros(m, np.int64))
+        z = np.zeros(0, np.int64)
+        from .kernel import Links
+        self.links = Links(src=z, dst=z.copy(), src_dof=np.zeros((0, 2), np.int64), src_w=np.zeros((0, 2)),
+                           dst_dof=z.copy(), k=np.zeros(0), c=np.zeros(0), feedback=z.copy())
+        self.actuators = Actuators(sys=z.copy(), dof=z.copy(), nd=z.copy(), buf=np.zeros((0, 1)), pos=z.copy(),
+                                   lag_a=np.zeros(0), cmd=np.zeros(0), f=np.zeros(0), hist=np.zeros((m, 0)))
+        self.active: list[int] = self._active_at(self.x0)
+        self.stack_log = [(0, list(self.active))]  # (first step, active sections) each time the stack changes
+        self.D, self.offs = self._stack(self.active)
+        self.S = self._initial_state()
+        self.steps_done = 0
+        self.wall_s = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------------ sections
+    def system(self, k: int) -> SectionSystem:
+        """Section ``k``'s system (built once, cached)."""
+        if k not in self._systems:
+            t0 = time.perf_counter()
+            self._systems[k] = SectionSystem(self.line.sections[k], self.body, self.offsets, self.sim_cfg)
+            self.build_s += time.perf_counter() - t0
+        return self._systems[k]
+
+    def _active_at(self, x: float) -> list[int]:
+        """Sections a pantograph may touch with the leading one at ``x``."""
+        if not self.streaming:
+            return list(range(len(self.bounds)))
+        lo, hi = x - self.train_m - JOIN_MARGIN_M, x + JOIN_MARGIN_M
+        return [k for k, (a, b) in enumerate(self.bounds) if a <= hi and b >= lo]
+
+    def _events(self) -> np.ndarray:
+        """Leading-pantograph positions where the set of active sections changes."""
+        if not self.streaming:
+            return np.zeros(0)
+        ev = np.concatenate([self.bounds[:, 0] - JOIN_MARGIN_M, self.bounds[:, 1] + self.train_m + JOIN_MARGIN_M])
+        return np.unique(ev[(ev > self.x0) & (ev < self.x_end)])
+
+    def _max_active(self) -> int:
+        xs = [self.x0] + [e + 1e-6 for e in self._events()]
+        return max(len(self._active_at(x)) for x in xs)
+
+    # ------------------------------------------------------------------ stacking
+    def _stack(self, active: list[int]):
+        """KernelData of the active sections (in line order) stacked block-diagonally, one
+        slot each (empty slots get a dummy line far away), and each section's DOF offset."""
+        if list(active) != sorted(active) or len(active) > self.n_slots:
+            raise SimulationError(f"sections {active} cannot be stacked in {self.n_slots} slots")
+        slots: list[int | None] = list(active) + [None] * (self.n_slots - len(active))
+        datas = {k: self.system(k).data for k in active}
+        bwk = max(d.Lrow.shape[0] - 1 for d in datas.values())
+        Lw = max(d.Zc.shape[2] for d in datas.values())
+        Lwd = max(d.Zd.shape[1] for d in datas.values())
+        offs, n = {}, 0
+        for k in active:
+            offs[k] = n
+            n += datas[k].Dinv.shape[0]
+        parts = {f: [] for f in KernelData._fields}
+
+        def band(a):  # pad band storage to bwk + 1 diagonals
+            out = np.zeros((bwk + 1, a.shape[1]))
+            out[:a.shape[0]] = a
+            return out
+
+        def replace(starts, wins, L, off, nk):
+            """Windows of length L (zero-padded) inside the section's block [off, off + nk)."""
+            new_st = np.minimum(starts, nk - L)
+            out = np.zeros((len(starts),) + wins.shape[1:-1] + (L,))
+            shift = starts - new_st
+            for i in range(len(starts)):
+                out[i, ..., shift[i]:shift[i] + wins.shape[-1]] = wins[i]
+            return new_st + off, out
+
+        ln_ptr = [0]
+        for slot in range(self.n_slots):
+            k = slots[slot]
+            if k is None:  # dummy line: two nodes far before the line, never reached
+                parts["xn"].append(np.array([-1e12, -1e12 + 1.0]))
+                parts["ln_dof"].append(np.zeros((2, 2), np.int64))
+                parts["zs"].append(np.zeros((2, 2)))
+                parts["Zc_start"].append(np.zeros(2, np.int64))
+                parts["Zc"].append(np.zeros((2, 2, Lw)))
+            else:
+                d, off, nk = datas[k], offs[k], datas[k].Dinv.shape[0]
+                parts["xn"].append(d.xn)
+                parts["ln_dof"].append(d.ln_dof + off)
+                parts["zs"].append(d.zs)
+                st, win = replace(d.Zc_start, d.Zc, Lw, off, nk)
+                parts["Zc_start"].append(st)
+                parts["Zc"].append(win)
+            ln_ptr.append(ln_ptr[-1] + len(parts["xn"][-1]))
+        for k in active:
+            d, off, nk = datas[k], offs[k], datas[k].Dinv.shape[0]
+            for f in ("MU", "ML", "KU", "KL", "Lrow", "Lcol"):
+                parts[f].append(band(getattr(d, f)))
+            parts["Dinv"].append(d.Dinv)
+            seg = d.seg.copy()
+            seg[:, :2] += off
+            parts["seg"].append(seg)
+            st, win = replace(d.Zd_start, d.Zd, Lwd, off, nk)
+            parts["Zd_start"].append(st)
+            parts["Zd"].append(win)
+            parts["d_lo"].append(d.d_lo + off)
+            parts["d_up"].append(d.d_up + off)
+            parts["d_delta0"].append(d.d_delta0)
+            parts["d_dk"].append(d.d_dk)
+        first = datas[active[0]]
+        n_c = self.n_slots * self.n_p
+        c_dof = np.tile(first.c_dof, self.n_slots)
+        D = KernelData(
+            coef=first.coef, seg=np.concatenate(parts["seg"]),
+            **{f: np.concatenate(parts[f], axis=1) for f in ("MU", "ML", "KU", "KL", "Lrow", "Lcol")},
+            Dinv=np.concatenate(parts["Dinv"]), Mp=first.Mp, Cp=first.Cp, Kp=first.Kp, Apinv=first.Apinv,
+            xn=np.concatenate(parts["xn"]), ln_dof=np.concatenate(parts["ln_dof"]),
+            ln_ptr=np.array(ln_ptr, np.int64), zs=np.concatenate(parts["zs"]),
+            Zc_start=np.concatenate(parts["Zc_start"]), Zc=np.concatenate(parts["Zc"]),
+            Zd_start=np.concatenate(parts["Zd_start"]), Zd=np.concatenate(parts["Zd"]),
+            d_lo=np.concatenate(parts["d_lo"]), d_up=np.concatenate(parts["d_up"]),
+            d_delta0=np.concatenate(parts["d_delta0"]), d_dk=np.concatenate(parts["d_dk"]),
+            c_dof=c_dof, c_line=np.repeat(np.arange(self.n_slots, dtype=np.int64), self.n_p),
+            c_opt=np.ones(n_c, np.int64), c_off=np.tile(first.c_off, self.n_slots),
+            c_sign=np.tile(first.c_sign, self.n_slots), c_k=np.tile(first.c_k, self.n_slots),
+            rec_dofs=np.zeros(0, np.int64))
+        D = KernelData(*(np.ascontiguousarray(a) for a in D))
+        return D, offs
+
+    def _blank_state(self, D) -> KernelState:
+        n, p = D.Dinv.shape[0], self.body.n_dof
+        n_c, n_drop = D.c_dof.shape[0], D.d_lo.shape[0]
+        c_elem = D.ln_ptr[D.c_line].copy()
+        return KernelState(
+            u=np.zeros(n), v=np.zeros(n), a=np.zeros(n), up=np.zeros(p), vp=np.zeros(p), ap=np.zeros(p),
+            fs=np.zeros(8), ist=np.zeros(8, np.int64), c_elem=c_elem, c_pelem=c_elem.copy(),
+            c_lam=np.zeros(n_c), c_N=np.zeros((n_c, 4)), c_prev=np.zeros(n_drop), slack=np.zeros(n_drop, np.int8),
+            fconst=self.body.constant_force(self.speed_ms), fext=np.zeros(p), fcoup=np.zeros(p), fact=np.zeros(p),
+            fact_prev=np.zeros(p), r=np.zeros(n), x1=np.zeros(n + 2 * BW), x2=np.zeros(n + 2 * BW),
+            anew=np.zeros(n + BW), apnew=np.zeros(p))
+
+    def _initial_state(self) -> KernelState:
+        """Static equilibrium at the start: the sections a pantograph is on solved together
+        with the train (unilateral contacts); every other section is at rest (zero)."""
+        S = self._blank_state(self.D)
+        x0 = self.x0
+        n_tot = self.D.Dinv.shape[0]
+        p = self.body.n_dof
+        touched = [k for k in self.active
+                   if any(self.bounds[k, 0] <= x0 + o <= self.bounds[k, 1] for o in self.offsets)]
+        # the static problem over the touched sections only (the same matrix whether or not the
+        # others are simulated, so that the start does not depend on them)
+        loc, n_loc = {}, 0
+        for k in touched:
+            loc[k] = n_loc
+            n_loc += self.system(k).structure.n_dof
+        rows, cols, vals, fixed, geo = [], [], [], [], []
+        for k in touched:
+            st, off = self.system(k).structure, loc[k]
+            Kc = sp.coo_matrix(st.K)
+            rows.append(Kc.row + off); cols.append(Kc.col + off); vals.append(Kc.data)
+            fixed.append(np.asarray(st.fixed_dofs) + off)
+            for i, o in enumerate(self.offsets):
+                xc = x0 + o
+                if st.x[0] <= xc <= st.x[-1]:
+                    dofs, N = st.shape_at(xc)
+                    zs = float(st.static_height(xc)[0])
+                    geo.append((k, i, np.concatenate([dofs + off, [n_loc + i * self.p1]]),
+                                np.concatenate([-N, [1.0]]), zs))
+        Kb = sp.coo_matrix(self.body.K)
+        rows.append(Kb.row + n_loc); cols.append(Kb.col + n_loc); vals.append(Kb.data)
+        N = n_loc + p
+        K0 = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+        fixed = np.concatenate(fixed)
+        f0 = np.concatenate([np.zeros(n_loc), S.fconst])
+        kc = self.sim_cfg["contact_stiffness_N_per_m"]
+        on = np.ones(len(geo), bool)
+        for _ in range(100):
+            r2, c2, v2 = [], [], []
+            f = f0.copy()
+            for g, (_, _, gi, gv, zs) in enumerate(geo):
+                if on[g]:
+                    r2.append(np.repeat(gi, len(gi))); c2.append(np.tile(gi, len(gi)))
+                    v2.append(kc * np.outer(gv, gv).ravel())
+                    f[gi] += kc * zs * gv
+            Kt = K0 + (sp.csr_matrix((np.concatenate(v2), (np.concatenate(r2), np.concatenate(c2))), shape=(N, N))
+                       if r2 else 0)
+            Kt = _pin(Kt, fixed)
+            f[fixed] = 0.0
+            u = spla.spsolve(Kt.tocsc(), f)
+            pen = np.array([gv @ u[gi] - zs for (_, _, gi, gv, zs) in geo])
+            new_on = pen > 0.0
+            if np.array_equal(new_on, on):
+                break
+            on = new_on
+        else:
+            raise SimulationError(f"static equilibrium at x = {x0} m: contact iteration did not converge")
+        for k in touched:
+            nk = self.system(k).structure.n_dof
+            S.u[self.offs[k]:self.offs[k] + nk] = u[loc[k]:loc[k] + nk]
+        S.up[:] = u[n_loc:]
+        # dropper slackness in the static state is not modelled at the start (all taut): refuse if not so
+        if np.any(self.D.d_delta0 + S.u[self.D.d_up] - S.u[self.D.d_lo] < 0.0):
+            raise SimulationError(f"static equilibrium at x = {x0} m has slack droppers; start elsewhere")
+        for g, (k, i, gi, gv, zs) in enumerate(geo):
+            slot = self.active.index(k)
+            c = slot * self.n_p + i
+            S.c_lam[c] = kc * pen[g] if on[g] else 0.0
+            st = self.system(k).structure
+            e = st.element_of(x0 + self.offsets[i])
+            S.c_elem[c] = S.c_pelem[c] = self.D.ln_ptr[slot] + e
+            S.c_N[c] = st.shape_at(x0 + self.offsets[i])[1]
+        S.fs[F_X0] = x0
+        S.fs[F_SPEED] = self.speed_ms
+        S.x2[BW:BW + n_tot] = S.u
+        return S
+
+    def _restack(self, active: list[int]) -> None:
+        """Move the run onto a new stack of sections, copying the kept sections' blocks."""
+        D_old, S_old, offs_old = self.D, self.S, self.offs
+        D, offs = self._stack(active)
+        S = self._blank_state(D)
+        for arr in ("up", "vp", "ap", "fs", "ist", "fext", "fcoup", "fact", "fact_prev"):
+            getattr(S, arr)[:] = getattr(S_old, arr)
+        drop_old = {k: 0 for k in self.active}
+        pos = 0
+        for k in self.active:  # bar offsets in the old stack
+            drop_old[k] = pos
+            pos += len(self.system(k).data.d_lo)
+        drop_new, pos = {}, 0
+        for k in active:
+            drop_new[k] = pos
+            pos += len(self.system(k).data.d_lo)
+        for k in active:
+            if k not in offs_old:
+                continue
+            nk = self.system(k).data.Dinv.shape[0]
+            a, b = offs_old[k], offs[k]
+            for arr in ("u", "v", "a"):
+                getattr(S, arr)[b:b + nk] = getattr(S_old, arr)[a:a + nk]
+            for arr in ("x1", "x2"):
+                getattr(S, arr)[BW + b:BW + b + nk] = getattr(S_old, arr)[BW + a:BW + a + nk]
+            nb = len(self.system(k).data.d_lo)
+            S.slack[drop_new[k]:drop_new[k] + nb] = S_old.slack[drop_old[k]:drop_old[k] + nb]
+            S.c_prev[drop_new[k]:drop_new[k] + nb] = S_old.c_prev[drop_old[k]:drop_old[k] + nb]
+            so, sn = self.active.index(k), active.index(k)  # its slot before and after
+            for i in range(self.n_p):
+                co, cn = so * self.n_p + i, sn * self.n_p + i
+                S.c_lam[cn] = S_old.c_lam[co]
+                S.c_N[cn] = S_old.c_N[co]
+                S.c_elem[cn] = S_old.c_elem[co] - D_old.ln_ptr[so] + D.ln_ptr[sn]
+                S.c_pelem[cn] = S_old.c_pelem[co] - D_old.ln_ptr[so] + D.ln_ptr[sn]
+        self.D, self.S, self.offs, self.active = D, S, offs, list(active)
+        self.stack_log.append((self.steps_done, list(active)))
+
+    # ------------------------------------------------------------------ running
+    def run(self, progress: bool = False) -> "LineResult":
+        """Integrate to the end of the line and analyse."""
+        t0 = time.perf_counter()
+        events = list(self._events())
+        v_dt = self.speed_ms * self.dt
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.total_steps, unit="step", desc="line", leave=False, delay=2.0)
+        ctl = np.zeros((1, 3), np.int64)
+        try:
+            while self.steps_done < self.total_steps:
+                x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
+                while events and events[0] <= x_now:
+                    events.pop(0)
+                if events:
+                    target = min(self.total_steps, self.steps_done + max(1, math.ceil((events[0] - x_now) / v_dt)))
+                else:
+                    target = self.total_steps
+                while self.steps_done < target:
+                    chunk = min(target - self.steps_done, max(1, self.total_steps // 200))
+                    tup = ((self.D,), (self.S,), (self.hist,), self.actuators, self.links)
+                    check_run(*tup, rows=self.steps_done + chunk)
+                    ctl[0, C_NSTEPS], ctl[0, C_HOFF] = chunk, self.steps_done
+                    advance_runs(new_run_list(tup), ctl)
+                    done = int(ctl[0, C_DONE])
+                    self.steps_done += done
+                    if bar is not None:
+                        bar.update(done)
+                    if done < chunk:
+                        self._raise_failure()
+                x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
+                new = self._active_at(x_now)
+                if new != self.active:
+                    for k in new:  # builds outside the step loop
+                        self.system(k)
+                    self._restack(new)
+        finally:
+            if bar is not None:
+                bar.close()
+        self.wall_s += time.perf_counter() - t0
+        return self.result()
+
+    def _raise_failure(self) -> None:
+        status = int(self.S.ist[I_STATUS])
+        x = self.x0 + self.speed_ms * self.S.fs[F_T]
+        where = f"at t = {self.S.fs[F_T]:.4f} s (step {self.steps_done}, x = {x:.2f} m)"
+        if status == STATUS_NONFINITE:
+            raise SimulationError(f"numerical blow-up {where}: non-finite or > 5 m displacement")
+        if status == STATUS_NOCONV:
+            raise SimulationError(f"contact/dropper active-set iteration did not converge {where}")
+        raise SimulationError(f"line run stopped {where} (status {status})")
+
+    # ------------------------------------------------------------------ analysis
+    def force(self, i: int) -> np.ndarray:
+        """Total contact force (N) on pantograph ``i``'s head (all wires), per step done."""
+        m = self.steps_done
+        cols = [s * self.n_p + i for s in range(self.n_slots)]
+        return self.hist.lam[:m, cols].sum(axis=1)
+
+    def wire_forces(self, i: int) -> np.ndarray:
+        """Force (N) of each section's contact wire on pantograph ``i``: (steps, n_sections)."""
+        m = self.steps_done
+        out = np.zeros((m, len(self.line.sections)))
+        log = self.stack_log + [(m, None)]
+        for (s0, active), (s1, _) in zip(log[:-1], log[1:]):
+            for k in active:
+                out[s0:s1, k] = self.hist.lam[s0:s1, active.index(k) * self.n_p + i]
+        return out
+
+    def analysis_range(self) -> tuple[float, float]:
+        """Stretch of line (m) every pantograph's metrics cover: past the leading one's start
+        and before the trailing one's end by at least ``RUN_IN_SPANS`` spans, at masts."""
+        masts = self.line.masts_m
+        a = self.x0 + RUN_IN_SPANS * float(self.line.spans_m.max())
+        b = self.x_end - self.train_m - RUN_IN_SPANS * float(self.line.spans_m.max())
+        xa = masts[masts >= a][0]
+        xb = masts[masts <= b][-1]
+        return float(xa), float(xb)
+
+    def result(self) -> LineResult:
+        m = self.steps_done
+        h = self.hist
+        filt_cfg = self.sim_cfg["filter"]
+        xa, xb = self.analysis_range()
+        t = h.t[:m]
+        mid = [float(o[2]) for o in self.line.overlaps]
+        # each position belongs to one section: from the crossing point before to the one after
+        cuts = [float(self.bounds[0, 0])] + mid + [float(self.bounds[-1, 1])]
+        pantos, secs, ovs, filts = [], [], [], []
+        for i in range(self.n_p):
+            x = h.x[:m] + self.offsets[i]
+            F = self.force(i)
+            ana, filt = contact_metrics(t, x, F, h.y[:m, i * self.p1], np.zeros(0), np.zeros((m, 0)),
+                                        (xa, xb), filt_cfg)
+            filts.append(filt)
+            met = {k: v for k, v in ana["metrics"].items() if k != "uplift_max_mm"}
+            met["raw_std_N"] = ana["indicators"]["raw_std_N"]
+            pantos.append({"position": "leading" if i == 0 else "trailing", "offset_m": -self.offsets[i],
+                           "metrics": met, "analysis_m": [xa, xb]})
+            per = []
+            for k in range(len(self.line.sections)):
+                a, b = max(cuts[k], xa), min(cuts[k + 1], xb)
+                if b - a < 10.0:
+                    per.append(None)
+                    continue
+                sel = (x >= a) & (x <= b)
+                f = filt[sel]
+                per.append({"start_m": a, "end_m": b, "mean_N": float(f.mean()), "std_N": float(f.std()),
+                            "max_N": float(f.max()), "min_N": float(f.min()),
+                            "loss_pct": float(100.0 * np.count_nonzero(F[sel] <= 0.0) / max(1, sel.sum()))})
+            secs.append(per)
+            WF = self.wire_forces(i)
+            per_ov = []
+            for j, (s_m, e_m, mid_m) in enumerate(self.line.overlaps):
+                sel = (x >= mid_m - OVERLAP_WINDOW_M) & (x <= mid_m + OVERLAP_WINDOW_M)
+                if not np.any(sel) or x[0] > mid_m - OVERLAP_WINDOW_M or x[-1] < mid_m + OVERLAP_WINDOW_M:
+                    per_ov.append(None)
+                    continue
+                f = filt[sel]
+                both = (WF[:, j] > 0.0) & (WF[:, j + 1] > 0.0)
+                inrun = (x >= s_m) & (x <= e_m)
+                new_leads = np.nonzero(inrun & (WF[:, j + 1] > WF[:, j]))[0]
+                per_ov.append({
+                    "start_m": float(s_m), "end_m": float(e_m), "mid_m": float(mid_m),
+                    "max_N": float(f.max()), "min_N": float(f.min()),
+                    "loss_steps": int(np.count_nonzero(F[sel] <= 0.0)),
+                    "handover_m": float(x[new_leads[0]]) if len(new_leads) else None,
+                    # static height of the in-running wire there (m above working height), and the head's
+                    "handover_wire_height_m": (float(self.system(j + 1).structure.static_height(x[new_leads[0]])[0])
+                                               if len(new_leads) else None),
+                    "handover_head_height_m": float(h.y[new_leads[0], i * self.p1]) if len(new_leads) else None,
+                    "both_wires_m": [float(x[both].min()), float(x[both].max())] if np.any(both) else None,
+                })
+            ovs.append(per_ov)
+        sections = [{"index": k, "start_m": float(a), "end_m": float(b),
+                     "pantographs": [secs[i][k] for i in range(self.n_p)]} for k, (a, b) in enumerate(self.bounds)]
+        overlaps = [{"index": j, "start_m": float(o[0]), "end_m": float(o[1]), "mid_m": float(o[2]),
+                     "pantographs": [ovs[i][j] for i in range(self.n_p)]} for j, o in enumerate(self.line.overlaps)]
+        info = {"speed_kmh": self.speed_kmh, "pantographs": self.n_p, "spacing_m": self.spacing_m,
+                "sections_built": len(self._systems), "slots": self.n_slots, "steps": m,
+                "run_in_spans": RUN_IN_SPANS, "analysis_m": [xa, xb],
+                "n_dof_max": max(sum(self.system(k).data.Dinv.shape[0] for k in act) for _, act in self.stack_log),
+                "stack_changes": len(self.stack_log) - 1}
+        hist = {"t_s": t, "x_m": h.x[:m], "contact_force_N": np.column_stack([self.force(i) for i in range(self.n_p)]),
+                "contact_force_filtered_N": np.column_stack(filts),
+                "head_disp_m": h.y[:m, [i * self.p1 for i in range(self.n_p)]].copy(),
+                "offsets_m": np.array(self.offsets), "overlaps_m": np.array(self.line.overlaps).reshape(-1, 3)}
+        return LineResult(pantos, sections, overlaps, float(t[-1]) if m else 0.0, self.wall_s, self.build_s, info, hist)
+
+
+def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300.0, *, seed: int = 0,
+                  length_m: float | None = None, simulation="default", pantographs: int = 1,
+                  spacing_m: float = 0.0, progress: bool = False) -> tuple["LineResult", object]:
+    """Generate line ``line`` (config NAME or PATH) with ``seed`` and ``length_m`` and run
+    the pantographs along it: ``(LineResult, Line)``. ``wall_s`` includes every build."""
+    from .line import generate_line, load_line
+    from .simulation import resolve_configs
+
+    t0 = time.perf_counter()
+    _, pan, sim = resolve_configs("en50318", pantograph, simulation)
+    ln = generate_line(load_line(line), seed, length_m)
+    ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m)
+    res = ls.run(progress=progress)
+    res.wall_s = time.perf_counter() - t0
+    res.info["line"] = ln.summary()
+    return res, ln
+
+
+def plot_line_run(res: "LineResult", path):
+    """PNG: filtered contact force of each pantograph along the line, overlaps shaded."""
+    from matplotlib.figure import Figure
+
+    from .io import savefig
+
+    h = res.histories
+    fig = Figure(figsize=(10, 3.6))
+    ax = fig.subplots()
+    for s_m, e_m, mid in h["overlaps_m"]:
+        ax.axvspan(s_m, e_m, color="0.9", lw=0)
+        ax.axvline(mid, color="0.6", lw=0.6)
+    for i, off in enumerate(h["offsets_m"]):
+        label = "leading" if i == 0 else f"trailing ({-off:g} m)"
+        ax.plot(h["x_m"] + off, h["contact_force_filtered_N"][:, i], lw=0.7, label=label)
+    a, b = res.info["analysis_m"]
+    ax.set_xlim(a, b)
+    ax.set_xlabel("position along the line (m); grey: overlaps, line: crossing point")
+    ax.set_ylabel("contact force, 20 Hz (N)")
+    ax.set_title(f"{res.info.get('line', {}).get('name', 'line')} at {res.info['speed_kmh']:g} km/h")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    savefig(fig, path, dpi=110)
+    return path

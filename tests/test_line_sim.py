@@ -1,0 +1,147 @@
+"""Runs along whole lines: tension sections streamed through the compiled driver."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cpvt_env.errors import InputError
+from cpvt_env.line import generate_line, load_line
+from cpvt_env.line_sim import OVERLAP_WINDOW_M, LineSimulation
+from cpvt_env.simulation import resolve_configs, simulate
+
+
+@pytest.fixture(scope="module")
+def configs():
+    _, pan, sim = resolve_configs("en50318", "en50318", "default")
+    return pan, sim
+
+
+@pytest.fixture(scope="module")
+def ideal3():
+    """Three 10-span EN 50318 sections with two 3-span overlaps (1260 m)."""
+    return generate_line(load_line("ideal"), seed=0, length_m=1200.0)
+
+
+def test_ideal_10_span_line_is_the_en50318_run_bit_for_bit(configs):
+    pan, sim = configs
+    line = generate_line(load_line("ideal"), seed=0, length_m=600.0)
+    ls = LineSimulation(line, pan, sim, 300.0, start_m=0.0)
+    ls.run()
+    ref = simulate("en50318", "en50318", 300.0).histories["contact_force_N"]
+    F = ls.force(0)
+    m = min(len(F), len(ref))
+    assert m > 7000
+    assert np.array_equal(F[:m], ref[:m])
+
+
+def test_streamed_sections_equal_all_sections_simulated_throughout(configs, ideal3):
+    """Joining a section just before it can be touched and dropping it once it cannot be
+    reached again is exact: the run equals one that simulates every section all along."""
+    pan, sim = configs
+    a = LineSimulation(ideal3, pan, sim, 300.0)
+    a.run()
+    b = LineSimulation(ideal3, pan, sim, 300.0, streaming=False)
+    b.run()
+    assert len(a.stack_log) > 2 and a.n_slots < b.n_slots == 3
+    assert np.array_equal(a.force(0), b.force(0))
+    assert np.array_equal(a.wire_forces(0), b.wire_forces(0))
+
+
+def test_a_section_alone_equals_the_section_inside_the_line(configs, ideal3):
+    """Section 0 simulated on its own gives the line run's force until the pantograph
+    reaches the overlap, where the next section's wire can first touch it."""
+    pan, sim = configs
+    sec0 = ideal3.sections[0]
+    alone = dataclasses.replace(ideal3, sections=[sec0], overlaps=[], overlap_spans=[],
+                                masts_m=ideal3.masts_m[ideal3.masts_m <= sec0.end_m + 1e-9],
+                                section_masts=ideal3.section_masts[:1], deviations=ideal3.deviations[:1],
+                                design=ideal3.design[:1])
+    a = LineSimulation(alone, pan, sim, 250.0)
+    a.run()
+    b = LineSimulation(ideal3, pan, sim, 250.0)
+    b.run()
+    x = a.hist.x[:a.steps_done]
+    first_touch = np.nonzero(b.wire_forces(0)[:, 1] > 0.0)[0][0]
+    assert b.hist.x[first_touch] > ideal3.overlaps[0][0]  # the second wire is touched inside the overlap
+    before = x < b.hist.x[first_touch]
+    assert before.sum() > 5000
+    assert np.array_equal(a.force(0)[before], b.force(0)[:len(x)][before])
+
+
+@pytest.fixture(scope="module")
+def nominal2():
+    """A nominal Re330-like line (no tolerances): two stitched tension sections, one overlap."""
+    line = generate_line(load_line("re330_nominal"), seed=3, length_m=2400.0)
+    assert len(line.sections) == 2
+    return line
+
+
+@pytest.mark.parametrize("speed", [250.0, 300.0])
+def test_overlap_passage_on_a_nominal_line(configs, nominal2, speed):
+    """Contact is kept through the overlap; the head carries both wires only inside it and
+    passes to the in-running wire before the crossing point + half a span, where the
+    head, riding on the uplifted out-of-running wire, reaches the in-running wire's height."""
+    pan, sim = configs
+    res = LineSimulation(nominal2, pan, sim, speed).run()
+    (s_m, e_m, mid_m), = nominal2.overlaps
+    o = res.overlaps[0]["pantographs"][0]
+    assert o["loss_steps"] == 0
+    assert s_m < o["both_wires_m"][0] <= o["handover_m"] < o["both_wires_m"][1] < e_m
+    span = float(np.max(nominal2.spans_m))
+    assert o["handover_m"] < mid_m + 0.5 * span
+    # the head has risen to the in-running wire's static height (that wire then deflects a few cm)
+    assert -0.005 < o["handover_head_height_m"] - o["handover_wire_height_m"] < 0.05
+    assert 0.0 < o["min_N"] < o["max_N"]
+    met = res.pantographs[0]["metrics"]
+    assert met["loss_pct"] == 0.0 and 80.0 < met["mean_N"] < 160.0
+    assert res.info["analysis_m"][0] >= nominal2.sections[0].start_m + 2 * 45.0
+
+
+def test_two_pantographs_on_a_line(configs, ideal3):
+    pan, sim = configs
+    ls = LineSimulation(ideal3, pan, sim, 250.0, pantographs=2, spacing_m=200.0)
+    res = ls.run()
+    lead, trail = res.pantographs
+    assert trail["offset_m"] == 200.0 and lead["analysis_m"] == trail["analysis_m"]
+    assert trail["metrics"]["std_N"] > 0.0 and lead["metrics"]["std_N"] > 0.0
+    assert len(res.sections) == 3 and all(p is not None for p in res.sections[1]["pantographs"])
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"speed_kmh": -1.0}, "speed_kmh"),
+    ({"speed_kmh": 300.0, "pantographs": 0}, "pantographs"),
+    ({"speed_kmh": 300.0, "pantographs": 2, "spacing_m": 0.0}, "spacing_m"),
+    ({"speed_kmh": 300.0, "start_m": -5.0}, "start_m"),
+    ({"speed_kmh": 300.0, "pantographs": 2, "spacing_m": 2000.0}, "too short"),
+])
+def test_bad_line_run_inputs(configs, ideal3, kw, match):
+    pan, sim = configs
+    with pytest.raises(InputError, match=match):
+        LineSimulation(ideal3, pan, sim, **kw)
+
+
+@pytest.mark.parametrize("catenary", ["en50318", "re330_like"])
+def test_patch_solved_inverse_windows_equal_whole_structure_solves(catenary):
+    """The inverse-column windows from local patches are those of whole-structure solves."""
+    from cpvt_env.simulation import get_system
+    from cpvt_env.system import System
+
+    cat, pan, sim = resolve_configs(catenary, "en50318", "default")
+    local = get_system(cat, pan, sim)
+    whole = System.__new__(System)
+    whole.structure = local.structure
+    import scipy.linalg as sla
+
+    from cpvt_env.fem import to_banded
+    st, ga, dt = local.structure, local.ga, local.dt
+    bwk = local.data.Lrow.shape[0] - 1
+    Mb, Kb = to_banded(st.M, bwk), to_banded(st.K, bwk)
+    a, b = st.rayleigh
+    Ab = ga.effective(Mb, a * Mb + b * Kb, Kb, dt)
+    Ab[0, st.fixed_dofs] = 1.0
+    Zc_start, Zc, Zd_start, Zd, half = whole._inverse_windows(sla.cholesky_banded(Ab, lower=True), None)
+    assert half == local.window_half_width
+    for mine, ref in ((local.data.Zc_start, Zc_start), (local.data.Zc, Zc), (local.data.Zd_start, Zd_start),
+                      (local.data.Zd, Zd)):
+        assert np.array_equal(mine, ref)
