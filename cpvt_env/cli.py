@@ -55,6 +55,17 @@ def _float_in(name: str, lo: float, hi: float):
     return parse
 
 
+def _window_pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        vals = ()
+    if len(vals) != 2 or not all(math.isfinite(v) and v >= 150.0 for v in vals):
+        raise argparse.ArgumentTypeError(f"--window must be AHEAD_M,BEHIND_M, each >= 150 m, got {text!r}")
+    return vals
+
+
 def _speed_list(text: str) -> list[float]:
     parts = [p.strip() for p in text.split(",") if p.strip()]
     if not parts:
@@ -118,6 +129,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "sections (--seed is the line's seed; --catenary does not apply)")
     s.add_argument("--length-km", type=_float_in("--length-km", 0.6, 60.0), default=None,
                    help="line length, km (with --line; default: the line config's length_m)")
+    s.add_argument("--window", type=_window_pair, default=None, metavar="AHEAD_M,BEHIND_M",
+                   help="with --line: windowed mode, simulate only the spans from BEHIND_M behind the trailing "
+                        "pantograph to AHEAD_M ahead of the leading one (default: whole tension sections, exact; "
+                        "its error is in docs/validation.md)")
     s.add_argument("--out", default="runs/simulate", help="output directory (default runs/simulate)")
     s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     s.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
@@ -348,8 +363,8 @@ def _cmd_simulate(args) -> int:
         raise InputError("--pantographs: the coupled CPVT model (--vehicle) carries one pantograph")
     if args.line is not None:
         return _simulate_line(args)
-    if args.length_km is not None:
-        raise InputError("--length-km needs --line")
+    if args.length_km is not None or args.window is not None:
+        raise InputError(f"{'--length-km' if args.length_km is not None else '--window'} needs --line")
     if args.vehicle is None:
         res = simulate(args.catenary, args.pantograph, args.speed, simulation=args.simulation, dt=args.dt,
                        element_length=args.element_length, pantographs=args.pantographs,
@@ -398,7 +413,7 @@ def _simulate_line(args) -> int:
                               length_m=None if args.length_km is None else 1000.0 * args.length_km,
                               simulation=args.simulation, pantographs=args.pantographs,
                               spacing_m=args.spacing_m if args.pantographs > 1 else 0.0,
-                              progress=_progress_wanted(args))
+                              window=args.window, progress=_progress_wanted(args))
     out = Path(args.out)
     paths = res.save(out)
     paths.append(plot_line_run(res, out / "line_run.png"))

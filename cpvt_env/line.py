@@ -804,12 +804,16 @@ def plot_line(line: Line, path) -> Path:
 
 
 # ----------------------------------------------------------------------------- static elasticity
+_ELASTICITY_BLOCK = 32  # positions per flexibility() call (its multi-right-hand-side solve)
+
+
 def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) -> dict:
     """Static elasticity (mm/N: the contact wire's uplift per newton of upward force) along
     each tension section, from the section's own FE model
     (:func:`~cpvt_env.catenary.build_catenary_layout` meshed at ``element_length_m``) and
-    :func:`cpvt_env.elasticity.flexibility`: one sparse factorisation per section, all
-    positions one multi-right-hand-side solve. Positions every ``step_m`` (about; evenly
+    :func:`cpvt_env.elasticity.flexibility` (a sparse factorisation of the section's ``K``
+    and a multi-right-hand-side solve per block of 32 positions: many more right-hand sides
+    at once are several times slower, see below). Positions every ``step_m`` (about; evenly
     spaced) from the section's second support to its last but one: the first and the last
     span (at the anchors) are skipped.
 
@@ -845,7 +849,10 @@ def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) ->
         a, b = (float(X[1]), float(X[-2])) if len(X) > 3 else (float(X[0]), float(X[-1]))
         xs = np.linspace(a, b, max(int(math.ceil((b - a) / step_m - 1e-9)), 2) + 1)
         cat = build_catenary_layout(sec, element_length_m)
-        e = flexibility(cat, xs) * 1e3  # mm/N
+        # blocks of _ELASTICITY_BLOCK positions: a factorisation of K costs ~0.01 s, a dense solve with
+        # ~1400 right-hand sides 2.6 s alone and 38 s on a loaded machine (OpenBLAS threads), 32 at a time 0.5 s
+        e = np.concatenate([flexibility(cat, xs[i:i + _ELASTICITY_BLOCK])
+                            for i in range(0, len(xs), _ELASTICITY_BLOCK)]) * 1e3  # mm/N
         r0 = crossings[k - 1] if k > 0 else -np.inf
         r1 = crossings[k] if k < len(crossings) else np.inf
         run = (xs >= r0) & (xs <= r1)

@@ -44,6 +44,9 @@ from .pantograph import build_pantograph
 from .system import CoupledSystem, PantographTrain
 
 JOIN_MARGIN_M = 1.0  # m: a section joins this far before a pantograph can reach it, leaves this far after
+WINDOW_STEP_SPANS = 4  # windowed mode: the simulated spans move on by this many spans at a time
+WINDOW_CHECK_M = 20.0  # m: windowed mode: how often (distance run) the windows are checked
+WINDOW_MIN_M = 150.0  # m: the smallest window margin accepted (two long spans and the check distance)
 OVERLAP_WINDOW_M = 30.0  # m either side of the crossing point: the overlap's force extremes (issue spec)
 RUN_IN_SPANS = 2  # spans at each end of the line left out of the analysis (at least two, issue spec)
 
@@ -60,6 +63,149 @@ class SectionSystem(CoupledSystem):
         contacts = ([i * p1 for i in range(len(offsets))], list(offsets), [1.0] * len(offsets), [k] * len(offsets))
         super().__init__(cat, body, contacts, sim_cfg)
         self.cat = cat
+
+
+@dataclass
+class Piece:
+    """What of a section a stack holds: its kernel data, from section DOF ``a`` (``n`` DOFs)
+    and contact-line node ``n0``, and the section's bars it has (``bars``)."""
+
+    data: KernelData
+    a: int
+    n0: int
+    bars: np.ndarray
+    k: int
+    i0: int
+    i1: int
+
+    @property
+    def n(self) -> int:
+        return int(self.data.Dinv.shape[0])
+
+
+def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
+    """Section ``k`` cut to supports ``i0 .. i1``: the DOFs of the nodes between them, every
+    DOF outside held at zero (its static position). Band storage and the factor are the
+    sub-matrix's; inverse-column windows are the section's where the column lies four
+    window half widths or more inside the cuts (its entries have decayed below 1e-14 of its
+    peak well before the cut), recomputed on the cut structure elsewhere."""
+    import scipy.linalg as sla
+
+    from .system import LOCAL_PATCH_MARGIN, _ldl, _row_aligned
+
+    st, D = sysk.structure, sysk.data
+    n_s, n_node = st.n_dof, st.n_node
+    sup = st.support_nodes
+    nA, nB = int(sup[i0]), int(sup[i1])
+    a = int(st.line_dofs[nA, 0])
+    b = int(st.line_dofs[nB + 1, 0]) if nB + 1 < n_node else n_s
+    n = b - a
+    bwk = D.Lrow.shape[0] - 1
+    sub = sysk.Ab[:, a:b].copy()
+    for d in range(1, bwk + 1):
+        sub[d, n - d:] = 0.0
+    L = _ldl(sla.cholesky_banded(sub, lower=True))
+    band = {}
+    for name in ("MU", "KU"):
+        arr = getattr(D, name)[:, a:b].copy()
+        for d in range(1, bwk + 1):
+            arr[d, n - d:] = 0.0
+        band[name] = arr
+    for name in ("ML", "KL"):
+        arr = getattr(D, name)[:, a:b].copy()
+        for d in range(1, bwk + 1):
+            arr[d, :d] = 0.0
+        band[name] = arr
+    seg = []
+    for s0, s1, bd in D.seg:
+        lo, hi = max(s0, a), min(s1, b)
+        if hi > lo:
+            seg.append([lo - a, hi - a, bd])
+    nodes = np.arange(nA, nB + 1)
+    bars = np.nonzero((D.d_lo >= a) & (D.d_lo < b) & (D.d_up >= a) & (D.d_up < b))[0]
+    half = sysk.window_half_width
+    Lw = D.Zc.shape[2]
+    M = min(LOCAL_PATCH_MARGIN, 4 * half)  # columns this far inside the cuts are the section's (as for patches)
+    fixed = np.asarray(st.fixed_dofs)
+    fixed = fixed[(fixed >= a) & (fixed < b)] - a
+    # inverse-column windows: copied inside, recomputed near the cuts
+    Zc_start = D.Zc_start[nodes] - a
+    Zc = D.Zc[nodes].copy()
+    Zd_start = D.Zd_start[bars] - a
+    Zd = D.Zd[bars].copy()
+    redo = []  # (kind, index, rhs entries (local dof, value), window centre)
+    for j, node in enumerate(nodes):
+        w, th = int(st.line_dofs[node, 0]) - a, int(st.line_dofs[node, 1]) - a
+        if not (M <= w < n - M and M <= th < n - M):
+            redo.append(("c", j, 0, [(w, 1.0)], w))
+            redo.append(("c", j, 1, [(th, 1.0)], w))
+    for j, bi in enumerate(bars):
+        lo, up = int(D.d_lo[bi]) - a, int(D.d_up[bi]) - a
+        if not (M <= min(lo, up) and max(lo, up) < n - M):
+            redo.append(("d", j, 0, [(up, 1.0), (lo, -1.0)], lo))
+    if redo:
+        Lw_ = min(Lw, n)
+        cols = _patch_columns(sub, fixed, redo, M)
+        for (kind, j, col, _, centre), z in zip(redo, cols):
+            stt = min(max(centre - half, 0), n - Lw_)
+            win = np.zeros(Lw)
+            win[:Lw_] = z[stt:stt + Lw_]
+            if kind == "c":
+                Zc_start[j] = stt
+                Zc[j, col] = win
+            else:
+                Zd_start[j] = stt
+                Zd[j] = win
+    data = KernelData(
+        coef=D.coef, **band, **L, seg=np.array(seg, np.int64), Mp=D.Mp, Cp=D.Cp, Kp=D.Kp, Apinv=D.Apinv,
+        xn=D.xn[nodes].copy(), ln_dof=D.ln_dof[nodes] - a, ln_ptr=np.array([0, len(nodes)], np.int64),
+        zs=D.zs[nodes].copy(), Zc_start=Zc_start, Zc=Zc, Zd_start=Zd_start, Zd=Zd,
+        d_lo=D.d_lo[bars] - a, d_up=D.d_up[bars] - a, d_delta0=D.d_delta0[bars], d_dk=D.d_dk[bars],
+        c_dof=D.c_dof, c_line=D.c_line, c_opt=D.c_opt, c_off=D.c_off, c_sign=D.c_sign, c_k=D.c_k,
+        rec_dofs=np.zeros(0, np.int64))
+    data = KernelData(*(np.ascontiguousarray(x) for x in data))
+    return Piece(data, a, nA, bars, k, i0, i1)
+
+
+def _patch_columns(sub: np.ndarray, fixed: np.ndarray, cols: list, margin: int) -> list:
+    """Columns (full length of ``sub``'s matrix) of the inverse of the banded matrix ``sub``
+    (lower storage) for the right-hand sides ``cols[i][3]`` (local DOF, value), each solved on
+    a patch ``margin`` DOFs either side of its entries; pinned ``fixed`` DOFs zeroed."""
+    import scipy.linalg as sla
+
+    n = sub.shape[1]
+    fixed_set = set(int(f) for f in fixed)
+    out = []
+    order = sorted(range(len(cols)), key=lambda i: cols[i][4])
+    groups, cur = [], []
+    for i in order:  # columns close together share a patch
+        if cur and cols[i][4] - cols[cur[0]][4] > margin:
+            groups.append(cur)
+            cur = []
+        cur.append(i)
+    if cur:
+        groups.append(cur)
+    res = [None] * len(cols)
+    for g in groups:
+        dofs = [d for i in g for d, _ in cols[i][3]]
+        a = max(min(dofs) - margin, 0)
+        b = min(max(dofs) + margin + 1, n)
+        p = sub[:, a:b].copy()
+        for d in range(1, p.shape[0]):
+            p[d, b - a - d:] = 0.0
+        Lp = sla.cholesky_banded(p, lower=True)
+        R = np.zeros((b - a, len(g)))
+        for c, i in enumerate(g):
+            for d, v in cols[i][3]:
+                if d not in fixed_set:
+                    R[d - a, c] += v
+        Z = sla.cho_solve_banded((Lp, True), R)
+        for c, i in enumerate(g):
+            z = np.zeros(n)
+            z[a:b] = Z[:, c]
+            z[list(fixed_set)] = 0.0
+            res[i] = z
+    return res
 
 
 @dataclass
@@ -110,10 +256,16 @@ class LineSimulation:
     ``pantograph_cfg`` and ``sim_cfg`` are validated configs. ``start_m``: the leading
     pantograph's start (m; default: the trailing one 0.5 m past the first anchor).
     ``streaming=False`` simulates every section for the whole run (the reference the
-    streamed run must equal; memory and time grow with the line)."""
+    streamed run must equal; memory and time grow with the line). ``window=(ahead_m,
+    behind_m)`` is the *windowed mode*: of each active section only the spans from
+    ``behind_m`` behind the trailing pantograph to ``ahead_m`` ahead of the leading one are
+    simulated (the rest held at its static position), moved on in steps of
+    ``WINDOW_STEP_SPANS`` spans; its error against whole sections is measured in
+    docs/validation.md. ``None``: whole sections (exact)."""
 
     def __init__(self, line, pantograph_cfg: dict, sim_cfg: dict, speed_kmh: float, pantographs: int = 1,
-                 spacing_m: float = 0.0, start_m: float | None = None, streaming: bool = True):
+                 spacing_m: float = 0.0, start_m: float | None = None, streaming: bool = True,
+                 window: tuple[float, float] | None = None):
         t_start = time.perf_counter()
         if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh) and speed_kmh > 0):
             raise InputError(f"speed_kmh must be a positive number, got {speed_kmh!r}")
@@ -130,6 +282,15 @@ class LineSimulation:
         self.spacing_m = float(spacing_m) if self.n_p > 1 else 0.0
         self.train_m = (self.n_p - 1) * self.spacing_m
         self.streaming = bool(streaming)
+        if window is not None:
+            ok = (isinstance(window, (tuple, list)) and len(window) == 2
+                  and all(isinstance(v, (int, float)) and math.isfinite(v) for v in window))
+            if not ok or window[0] < WINDOW_MIN_M or window[1] < WINDOW_MIN_M:
+                raise InputError(f"window must be (ahead_m, behind_m), each >= {WINDOW_MIN_M:g} m, got {window!r}")
+            if not self.streaming:
+                raise InputError("window needs streaming (the windowed mode moves the simulated spans)")
+        self.window = None if window is None else (float(window[0]), float(window[1]))
+        self._pieces: dict = {}
         panto = build_pantograph(pantograph_cfg)
         self.p1 = panto.n_dof
         self.body = panto if self.n_p == 1 else PantographTrain(panto, self.n_p)
@@ -163,8 +324,10 @@ class LineSimulation:
         self.actuators = Actuators(sys=z.copy(), dof=z.copy(), nd=z.copy(), buf=np.zeros((0, 1)), pos=z.copy(),
                                    lag_a=np.zeros(0), cmd=np.zeros(0), f=np.zeros(0), hist=np.zeros((m, 0)))
         self.active: list[int] = self._active_at(self.x0)
-        self.stack_log = [(0, list(self.active))]  # (first step, active sections) each time the stack changes
-        self.D, self.offs = self._stack(self.active)
+        self.windows = self._windows_at(self.x0, self.active)
+        # (first step, active sections, their support ranges) each time the stack changes
+        self.stack_log = [(0, list(self.active), dict(self.windows))]
+        self.D, self.offs = self._stack(self.active, self.windows)
         self.S = self._initial_state()
         self.steps_done = 0
         self.wall_s = time.perf_counter() - t_start
@@ -178,6 +341,46 @@ class LineSimulation:
             self.build_s += time.perf_counter() - t0
         return self._systems[k]
 
+    def piece(self, k: int, i0: int | None = None, i1: int | None = None) -> "Piece":
+        """Section ``k`` from support ``i0`` to support ``i1`` (whole section by default) as a
+        structure of its own, the rest of the section held at its static position (cached)."""
+        sysk = self.system(k)
+        n_sup = len(sysk.structure.support_nodes)
+        i0 = 0 if i0 is None else i0
+        i1 = n_sup - 1 if i1 is None else i1
+        key = (k, i0, i1)
+        if key not in self._pieces:
+            t0 = time.perf_counter()
+            self._pieces[key] = (Piece(sysk.data, 0, 0, np.arange(len(sysk.data.d_lo)), k, i0, i1)
+                                 if (i0, i1) == (0, n_sup - 1) else window_piece(sysk, k, i0, i1))
+            self.build_s += time.perf_counter() - t0
+            if len(self._pieces) > 64:  # windows behind the train are not needed again
+                for old in [q for q in self._pieces if q[0] < k][:16]:
+                    del self._pieces[old]
+        return self._pieces[key]
+
+    def _windows_at(self, x: float, active: list[int]) -> dict:
+        """Support range (i0, i1) simulated of each active section with the leading pantograph at ``x``."""
+        out = {}
+        for k in active:
+            n_sup = len(self.system(k).structure.support_nodes)
+            if self.window is None:
+                out[k] = (0, n_sup - 1)
+                continue
+            sup = self.line.sections[k].supports_m
+            lo, hi = x - self.train_m - self.window[1], x + self.window[0]
+            i0 = max(int(np.searchsorted(sup, lo, side="right")) - 1, 0)
+            i1 = min(int(np.searchsorted(sup, hi, side="left")), n_sup - 1)
+            step = WINDOW_STEP_SPANS
+            i0 = (i0 // step) * step
+            i1 = min(-(-i1 // step) * step, n_sup - 1)
+            if n_sup - 1 - i1 < step:  # no short remnant at the end
+                i1 = n_sup - 1
+            if i0 < step:
+                i0 = 0
+            out[k] = (i0, i1)
+        return out
+
     def _active_at(self, x: float) -> list[int]:
         """Sections a pantograph may touch with the leading one at ``x``."""
         if not self.streaming:
@@ -190,6 +393,8 @@ class LineSimulation:
         if not self.streaming:
             return np.zeros(0)
         ev = np.concatenate([self.bounds[:, 0] - JOIN_MARGIN_M, self.bounds[:, 1] + self.train_m + JOIN_MARGIN_M])
+        if self.window is not None:
+            ev = np.concatenate([ev, np.arange(self.x0 + WINDOW_CHECK_M, self.x_end, WINDOW_CHECK_M)])
         return np.unique(ev[(ev > self.x0) & (ev < self.x_end)])
 
     def _max_active(self) -> int:
@@ -197,13 +402,14 @@ class LineSimulation:
         return max(len(self._active_at(x)) for x in xs)
 
     # ------------------------------------------------------------------ stacking
-    def _stack(self, active: list[int]):
-        """KernelData of the active sections (in line order) stacked block-diagonally, one
-        slot each (empty slots get a dummy line far away), and each section's DOF offset."""
+    def _stack(self, active: list[int], windows: dict):
+        """KernelData of the active sections (in line order; each its ``windows[k]`` support
+        range) stacked block-diagonally, one slot each (empty slots get a dummy line far
+        away), and each section's DOF offset in the stack."""
         if list(active) != sorted(active) or len(active) > self.n_slots:
             raise SimulationError(f"sections {active} cannot be stacked in {self.n_slots} slots")
         slots: list[int | None] = list(active) + [None] * (self.n_slots - len(active))
-        datas = {k: self.system(k).data for k in active}
+        datas = {k: self.piece(k, *windows[k]).data for k in active}
         bwk = max(d.Lrow.shape[0] - 1 for d in datas.values())
         Lw = max(d.Zc.shape[2] for d in datas.values())
         Lwd = max(d.Zd.shape[1] for d in datas.values())
@@ -303,22 +509,24 @@ class LineSimulation:
                    if any(self.bounds[k, 0] <= x0 + o <= self.bounds[k, 1] for o in self.offsets)]
         # the static problem over the touched sections only (the same matrix whether or not the
         # others are simulated, so that the start does not depend on them)
-        loc, n_loc = {}, 0
+        loc, n_loc, pcs = {}, 0, {}
         for k in touched:
             loc[k] = n_loc
-            n_loc += self.system(k).structure.n_dof
+            pcs[k] = self.piece(k, *self.windows[k])
+            n_loc += pcs[k].n
         rows, cols, vals, fixed, geo = [], [], [], [], []
         for k in touched:
-            st, off = self.system(k).structure, loc[k]
-            Kc = sp.coo_matrix(st.K)
+            st, off, pc = self.system(k).structure, loc[k], pcs[k]
+            Kc = sp.coo_matrix(sp.csr_matrix(st.K)[pc.a:pc.a + pc.n, pc.a:pc.a + pc.n])  # the rest held at rest
             rows.append(Kc.row + off); cols.append(Kc.col + off); vals.append(Kc.data)
-            fixed.append(np.asarray(st.fixed_dofs) + off)
+            fd = np.asarray(st.fixed_dofs)
+            fixed.append(fd[(fd >= pc.a) & (fd < pc.a + pc.n)] - pc.a + off)
             for i, o in enumerate(self.offsets):
                 xc = x0 + o
                 if st.x[0] <= xc <= st.x[-1]:
                     dofs, N = st.shape_at(xc)
                     zs = float(st.static_height(xc)[0])
-                    geo.append((k, i, np.concatenate([dofs + off, [n_loc + i * self.p1]]),
+                    geo.append((k, i, np.concatenate([dofs - pc.a + off, [n_loc + i * self.p1]]),
                                 np.concatenate([-N, [1.0]]), zs))
         Kb = sp.coo_matrix(self.body.K)
         rows.append(Kb.row + n_loc); cols.append(Kb.col + n_loc); vals.append(Kb.data)
@@ -349,7 +557,7 @@ class LineSimulation:
         else:
             raise SimulationError(f"static equilibrium at x = {x0} m: contact iteration did not converge")
         for k in touched:
-            nk = self.system(k).structure.n_dof
+            nk = pcs[k].n
             S.u[self.offs[k]:self.offs[k] + nk] = u[loc[k]:loc[k] + nk]
         S.up[:] = u[n_loc:]
         # dropper slackness in the static state is not modelled at the start (all taut): refuse if not so
@@ -360,7 +568,7 @@ class LineSimulation:
             c = slot * self.n_p + i
             S.c_lam[c] = kc * pen[g] if on[g] else 0.0
             st = self.system(k).structure
-            e = st.element_of(x0 + self.offsets[i])
+            e = st.element_of(x0 + self.offsets[i]) - pcs[k].n0
             S.c_elem[c] = S.c_pelem[c] = self.D.ln_ptr[slot] + e
             S.c_N[c] = st.shape_at(x0 + self.offsets[i])[1]
         S.fs[F_X0] = x0
@@ -368,43 +576,50 @@ class LineSimulation:
         S.x2[BW:BW + n_tot] = S.u
         return S
 
-    def _restack(self, active: list[int]) -> None:
-        """Move the run onto a new stack of sections, copying the kept sections' blocks."""
+    def _restack(self, active: list[int], windows: dict) -> None:
+        """Move the run onto a new stack, copying what the old and the new stack share of
+        each section (DOFs, bars, contacts, by their index in the section)."""
         D_old, S_old, offs_old = self.D, self.S, self.offs
-        D, offs = self._stack(active)
+        D, offs = self._stack(active, windows)
         S = self._blank_state(D)
         for arr in ("up", "vp", "ap", "fs", "ist", "fext", "fcoup", "fact", "fact_prev"):
             getattr(S, arr)[:] = getattr(S_old, arr)
-        drop_old = {k: 0 for k in self.active}
-        pos = 0
-        for k in self.active:  # bar offsets in the old stack
-            drop_old[k] = pos
-            pos += len(self.system(k).data.d_lo)
-        drop_new, pos = {}, 0
-        for k in active:
-            drop_new[k] = pos
-            pos += len(self.system(k).data.d_lo)
+
+        def bar_offsets(act, wins):
+            out, pos = {}, 0
+            for k in act:
+                out[k] = pos
+                pos += len(self.piece(k, *wins[k]).bars)
+            return out
+        bars_old, bars_new = bar_offsets(self.active, self.windows), bar_offsets(active, windows)
         for k in active:
             if k not in offs_old:
                 continue
-            nk = self.system(k).data.Dinv.shape[0]
-            a, b = offs_old[k], offs[k]
-            for arr in ("u", "v", "a"):
-                getattr(S, arr)[b:b + nk] = getattr(S_old, arr)[a:a + nk]
-            for arr in ("x1", "x2"):
-                getattr(S, arr)[BW + b:BW + b + nk] = getattr(S_old, arr)[BW + a:BW + a + nk]
-            nb = len(self.system(k).data.d_lo)
-            S.slack[drop_new[k]:drop_new[k] + nb] = S_old.slack[drop_old[k]:drop_old[k] + nb]
-            S.c_prev[drop_new[k]:drop_new[k] + nb] = S_old.c_prev[drop_old[k]:drop_old[k] + nb]
+            po, pn = self.piece(k, *self.windows[k]), self.piece(k, *windows[k])
+            g0, g1 = max(po.a, pn.a), min(po.a + po.n, pn.a + pn.n)  # section DOFs in both
+            if g1 > g0:
+                so_, sn_ = offs_old[k] + g0 - po.a, offs[k] + g0 - pn.a
+                m = g1 - g0
+                for arr in ("u", "v", "a"):
+                    getattr(S, arr)[sn_:sn_ + m] = getattr(S_old, arr)[so_:so_ + m]
+                for arr in ("x1", "x2"):
+                    getattr(S, arr)[BW + sn_:BW + sn_ + m] = getattr(S_old, arr)[BW + so_:BW + so_ + m]
+            _, io, inn = np.intersect1d(po.bars, pn.bars, assume_unique=True, return_indices=True)
+            S.slack[bars_new[k] + inn] = S_old.slack[bars_old[k] + io]
+            S.c_prev[bars_new[k] + inn] = S_old.c_prev[bars_old[k] + io]
             so, sn = self.active.index(k), active.index(k)  # its slot before and after
+            n_nodes = D.ln_ptr[sn + 1] - D.ln_ptr[sn]
             for i in range(self.n_p):
                 co, cn = so * self.n_p + i, sn * self.n_p + i
+                for name, arr_o, arr_n in (("c_elem", S_old.c_elem, S.c_elem), ("c_pelem", S_old.c_pelem, S.c_pelem)):
+                    node = arr_o[co] - D_old.ln_ptr[so] + po.n0 - pn.n0  # section node -> new window's
+                    if S_old.c_lam[co] != 0.0 and not 0 <= node <= n_nodes - 2:
+                        raise SimulationError(f"pantograph {i} in contact outside the simulated window of section {k}")
+                    arr_n[cn] = D.ln_ptr[sn] + min(max(node, 0), n_nodes - 2)
                 S.c_lam[cn] = S_old.c_lam[co]
                 S.c_N[cn] = S_old.c_N[co]
-                S.c_elem[cn] = S_old.c_elem[co] - D_old.ln_ptr[so] + D.ln_ptr[sn]
-                S.c_pelem[cn] = S_old.c_pelem[co] - D_old.ln_ptr[so] + D.ln_ptr[sn]
-        self.D, self.S, self.offs, self.active = D, S, offs, list(active)
-        self.stack_log.append((self.steps_done, list(active)))
+        self.D, self.S, self.offs, self.active, self.windows = D, S, offs, list(active), dict(windows)
+        self.stack_log.append((self.steps_done, list(active), dict(windows)))
 
     # ------------------------------------------------------------------ running
     def run(self, progress: bool = False) -> "LineResult":
@@ -441,10 +656,9 @@ class LineSimulation:
                         self._raise_failure()
                 x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
                 new = self._active_at(x_now)
-                if new != self.active:
-                    for k in new:  # builds outside the step loop
-                        self.system(k)
-                    self._restack(new)
+                wins = self._windows_at(x_now, new)
+                if new != self.active or wins != self.windows:
+                    self._restack(new, wins)
         finally:
             if bar is not None:
                 bar.close()
@@ -472,8 +686,8 @@ class LineSimulation:
         """Force (N) of each section's contact wire on pantograph ``i``: (steps, n_sections)."""
         m = self.steps_done
         out = np.zeros((m, len(self.line.sections)))
-        log = self.stack_log + [(m, None)]
-        for (s0, active), (s1, _) in zip(log[:-1], log[1:]):
+        log = self.stack_log + [(m, None, None)]
+        for (s0, active, _), (s1, _, _) in zip(log[:-1], log[1:]):
             for k in active:
                 out[s0:s1, k] = self.hist.lam[s0:s1, active.index(k) * self.n_p + i]
         return out
@@ -550,7 +764,8 @@ class LineSimulation:
         info = {"speed_kmh": self.speed_kmh, "pantographs": self.n_p, "spacing_m": self.spacing_m,
                 "sections_built": len(self._systems), "slots": self.n_slots, "steps": m,
                 "run_in_spans": RUN_IN_SPANS, "analysis_m": [xa, xb],
-                "n_dof_max": max(sum(self.system(k).data.Dinv.shape[0] for k in act) for _, act in self.stack_log),
+                "n_dof_max": max(sum(self.piece(k, *w[k]).n for k in act) for _, act, w in self.stack_log),
+                "window_m": None if self.window is None else list(self.window),
                 "stack_changes": len(self.stack_log) - 1}
         hist = {"t_s": t, "x_m": h.x[:m], "contact_force_N": np.column_stack([self.force(i) for i in range(self.n_p)]),
                 "contact_force_filtered_N": np.column_stack(filts),
@@ -561,7 +776,8 @@ class LineSimulation:
 
 def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300.0, *, seed: int = 0,
                   length_m: float | None = None, simulation="default", pantographs: int = 1,
-                  spacing_m: float = 0.0, progress: bool = False) -> tuple["LineResult", object]:
+                  spacing_m: float = 0.0, window: tuple[float, float] | None = None,
+                  progress: bool = False) -> tuple["LineResult", object]:
     """Generate line ``line`` (config NAME or PATH) with ``seed`` and ``length_m`` and run
     the pantographs along it: ``(LineResult, Line)``. ``wall_s`` includes every build."""
     from .line import generate_line, load_line
@@ -570,7 +786,7 @@ def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300
     t0 = time.perf_counter()
     _, pan, sim = resolve_configs("en50318", pantograph, simulation)
     ln = generate_line(load_line(line), seed, length_m)
-    ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m)
+    ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m, window=window)
     res = ls.run(progress=progress)
     res.wall_s = time.perf_counter() - t0
     res.info["line"] = ln.summary()

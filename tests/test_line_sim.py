@@ -145,3 +145,29 @@ def test_patch_solved_inverse_windows_equal_whole_structure_solves(catenary):
     for mine, ref in ((local.data.Zc_start, Zc_start), (local.data.Zc, Zc), (local.data.Zd_start, Zd_start),
                       (local.data.Zd, Zd)):
         assert np.array_equal(mine, ref)
+
+
+def test_windowed_mode_against_whole_sections(configs, nominal2):
+    """The windowed mode (450 m ahead, 250 m behind) against whole sections at 300 km/h:
+    the mean within 0.1 % and sigma within 1 %. The extremes are NOT within 1 % (measured
+    on this line: max +0.4 %, min +10.4 % at the overlap; docs/validation.md): dropping the
+    spans behind makes waves that catch the pantograph (wave speed > train speed), so the
+    exact mode stays the default."""
+    pan, sim = configs
+    whole = LineSimulation(nominal2, pan, sim, 300.0)
+    exact = whole.run()
+    win = LineSimulation(nominal2, pan, sim, 300.0, window=(450.0, 250.0)).run()
+    assert win.info["n_dof_max"] < exact.info["n_dof_max"]
+    assert win.info["stack_changes"] > exact.info["stack_changes"]
+    m, e = win.pantographs[0]["metrics"], exact.pantographs[0]["metrics"]
+    assert abs(m["mean_N"] / e["mean_N"] - 1) < 1e-3
+    assert abs(m["std_N"] / e["std_N"] - 1) < 0.01
+
+
+def test_window_option_checked(configs, nominal2):
+    pan, sim = configs
+    for bad in ((100.0, 300.0), (300.0,), "wide", (float("nan"), 300.0)):
+        with pytest.raises(InputError, match="window"):
+            LineSimulation(nominal2, pan, sim, 300.0, window=bad)
+    with pytest.raises(InputError, match="streaming"):
+        LineSimulation(nominal2, pan, sim, 300.0, window=(300.0, 300.0), streaming=False)
