@@ -26,6 +26,12 @@ Conventions (all choices are stated where they are made):
   (m, up), at the supports and at every dropper: overlap rise + presag +
   (optionally) the realised height error. The line's two outer anchors are at
   working height (no neighbour section there).
+* Contact-wire height error (``tolerances.contact_wire_height``): ``model: independent``
+  (the default) draws one Gaussian value per interior support and dropper (the anchors
+  at zero); ``model: psd`` draws one spatially correlated profile per section (each
+  section is its own wire: the two wires of an overlap get independent profiles) and
+  samples it at every support, anchors included, and dropper at their realised
+  positions (see :func:`_correlated_profile`). Both clip to ``limit_m``.
 * Random numbers: ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(kind, ...)))``
   with one stream per kind (design, span tolerance, dropper positions, heights,
   tensions, steady arms) and, except for the design and the span tolerance,
@@ -53,6 +59,10 @@ from .layout import CatenaryLayout, Stitch
 POS = Num(gt=0.0)
 NONNEG = Num(ge=0.0)
 LENGTH_RANGE_M = (600.0, 60_000.0)  # m, the lengths generate_line accepts
+# contact-wire height deviation: "independent" (one Gaussian draw per support and dropper) or
+# "psd" (one spatially correlated random profile per section, sampled at its supports and droppers)
+HEIGHT_MODELS = ("independent", "psd")
+PROFILE_STEP_M = 0.5  # m; grid of the correlated height profile (linear interpolation between its nodes)
 
 
 class IntChoices:
@@ -121,7 +131,12 @@ LINE_SCHEMA = {
     "tolerances": Optional({
         "span_length_m": Optional(NumList(Num(), length=2)),
         "dropper_position_sigma_m": Optional(NONNEG),
-        "contact_wire_height": Optional({"sigma_m": NONNEG, "limit_m": Optional(POS)}),
+        "contact_wire_height": Optional({
+            "model": Optional(Str(choices=HEIGHT_MODELS), "independent"),
+            "sigma_m": NONNEG,
+            "correlation_length_m": Optional(POS),  # model psd: ell of the Gaussian-correlated profile
+            "limit_m": Optional(POS),
+        }),
         "tension_pct": Optional(Num(ge=0.0, le=20.0)),
         "steady_arm_scale_pct": Optional(Num(ge=0.0, le=90.0)),
     }),
@@ -247,6 +262,13 @@ def _check_rules(cfg: dict, shown: str) -> None:
     if ov["raise_at_anchor_m"] < ov["raise_at_support_m"]:
         raise _err(shown, "overlaps.raise_at_anchor_m", f"{ov['raise_at_anchor_m']:g} m is below "
                    f"raise_at_support_m ({ov['raise_at_support_m']:g} m)")
+    hz = tol["contact_wire_height"]
+    if hz is not None:
+        if hz["model"] == "psd" and hz["correlation_length_m"] is None:
+            raise _err(shown, "tolerances.contact_wire_height.correlation_length_m", "missing key (needed by "
+                       "model: psd)")
+        if hz["model"] == "independent" and hz["correlation_length_m"] is not None:
+            raise _err(shown, "tolerances.contact_wire_height.correlation_length_m", "only for model: psd")
     if tol["span_length_m"] is not None:
         minus, plus = tol["span_length_m"]
         if not minus <= 0.0 <= plus:
@@ -563,6 +585,29 @@ def _stitch_rule(st: dict | None, span_left: float, span_right: float):
     return (None, None) if best is None else (best, st["rules"][best])
 
 
+def _correlated_profile(rng: np.random.Generator, sigma: float, ell: float, x0: float, x1: float):
+    """A stationary zero-mean Gaussian random profile on ``[x0, x1]`` (m) with the covariance
+    ``sigma**2 * exp(-r**2 / (2 ell**2))``, i.e. the one-sided PSD in wavenumber ``k`` (rad/m)
+    ``G(k) = sigma**2 * ell * sqrt(2/pi) * exp(-(k ell)**2 / 2)`` (``int_0^inf G dk = sigma**2``).
+
+    Made on the absolute grid ``n * PROFILE_STEP_M`` as white noise (one standard normal per grid
+    node, drawn in order from the first node the section needs) convolved with the kernel
+    ``exp(-r**2 / ell**2)`` (cut at ``|r| = 4 ell``) scaled to variance ``sigma**2`` at the nodes; the
+    grid lags then have the covariance above to within the cut (``exp(-8)``) and the grid. Returns a
+    function of ``x`` (linear interpolation between the nodes; at 0.5 m against ``ell`` of tens of
+    metres that loses under 0.1 % of the variance). The profile at a given ``x`` does not depend on
+    ``x1``: a section that ends at another mast keeps the profile where the two overlap."""
+    h = PROFILE_STEP_M
+    half = int(math.ceil(4.0 * ell / h))
+    g = np.exp(-((np.arange(-half, half + 1) * h) / ell) ** 2)
+    g *= sigma / math.sqrt(float(np.sum(g * g)))
+    n0, n1 = int(math.floor(x0 / h)), int(math.ceil(x1 / h))
+    w = rng.standard_normal(n1 - n0 + 1 + 2 * half)
+    nodes = np.arange(n0, n1 + 1) * h
+    vals = np.convolve(w, g, mode="valid")
+    return lambda x: np.interp(np.asarray(x, dtype=float), nodes, vals)
+
+
 def _build_section(cfg, params, seed, k, X, D, XD, incoming, outgoing, shown):
     """One tension section: masts ``X`` (realised, m), design spans ``D``; returns
     (CatenaryLayout, deviations, design)."""
@@ -633,14 +678,26 @@ def _build_section(cfg, params, seed, k, X, D, XD, incoming, outgoing, shown):
     sdx = _rng(seed, "dropper_position", k, 1).normal(0.0, sig, n_sd) if sig else np.zeros(n_sd)
     hz = tol["contact_wire_height"]
 
+    def clip(e):
+        return np.clip(e, -hz["limit_m"], hz["limit_m"]) if hz["limit_m"] is not None else e
+
     def height_err(sub, n):
         if not hz or not hz["sigma_m"]:
             return np.zeros(n)
-        e = _rng(seed, "contact_wire_height", k, sub).normal(0.0, hz["sigma_m"], n)
-        return np.clip(e, -hz["limit_m"], hz["limit_m"]) if hz["limit_m"] is not None else e
-    dz, sdz = height_err(0, n_d), height_err(1, n_sd)
+        return clip(_rng(seed, "contact_wire_height", k, sub).normal(0.0, hz["sigma_m"], n))
     sup_dz = np.zeros(n_sp + 1)
-    sup_dz[1:-1] = height_err(2, n_sp - 1)
+    if hz and hz["sigma_m"] and hz["model"] == "psd":
+        # one profile per section (its own wire) from sub-stream 3, sampled at the realised positions of
+        # every support (the anchors included) and dropper
+        xs_stitch = np.concatenate([sdrops[i] + sdx[j:j + len(sdrops[i])] for i, j in
+                                    zip(sup_idx, np.cumsum([0] + [len(sdrops[i]) for i in sup_idx]))]
+                                   + [np.zeros(0)])
+        prof = _correlated_profile(_rng(seed, "contact_wire_height", k, 3), hz["sigma_m"],
+                                   hz["correlation_length_m"], float(X[0]), float(X[-1]))
+        dz, sdz, sup_dz = (clip(prof(v)) for v in (drops + dx, xs_stitch, np.asarray(X, dtype=float)))
+    else:
+        dz, sdz = height_err(0, n_d), height_err(1, n_sd)
+        sup_dz[1:-1] = height_err(2, n_sp - 1)
     tp = tol["tension_pct"]
     tf = 1.0 + _rng(seed, "tension", k, 0).uniform(-tp, tp, 2) / 100.0 if tp else np.ones(2)
     stf = 1.0 + _rng(seed, "tension", k, 1).uniform(-tp, tp, len(sup_idx)) / 100.0 if tp else np.ones(len(sup_idx))

@@ -261,11 +261,17 @@ class LineSimulation:
     ``behind_m`` behind the trailing pantograph to ``ahead_m`` ahead of the leading one are
     simulated (the rest held at its static position), moved on in steps of
     ``WINDOW_STEP_SPANS`` spans; its error against whole sections is measured in
-    docs/validation.md. ``None``: whole sections (exact)."""
+    docs/validation.md. ``None``: whole sections (exact). ``actuators``:
+    :class:`~cpvt_env.simulation.ActuatorSpec` list on the train's body DOFs (pantograph
+    ``i``'s stage ``j`` is DOF ``i * n_stages + j``; ``subsystem`` must be 0 or -1).
+
+    Closed loop: ``advance(n)`` integrates ``n`` more physics steps (the stack of
+    sections follows), ``measurements(i)`` reads pantograph ``i``'s sensors,
+    ``set_command(N)`` sets an actuator's command; ``run()`` goes to the end."""
 
     def __init__(self, line, pantograph_cfg: dict, sim_cfg: dict, speed_kmh: float, pantographs: int = 1,
                  spacing_m: float = 0.0, start_m: float | None = None, streaming: bool = True,
-                 window: tuple[float, float] | None = None):
+                 window: tuple[float, float] | None = None, actuators=()):
         t_start = time.perf_counter()
         if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh) and speed_kmh > 0):
             raise InputError(f"speed_kmh must be a positive number, got {speed_kmh!r}")
@@ -275,6 +281,12 @@ class LineSimulation:
                                     and spacing_m > 0):
             raise InputError(f"spacing_m must be a positive number of metres with several pantographs, got {spacing_m!r}")
         self.line, self.sim_cfg, self.pantograph_cfg = line, sim_cfg, pantograph_cfg
+        from .simulation import check_speed
+
+        weakest = min(line.sections, key=lambda sec: sec.contact_tension_N)  # the slowest waves on the line
+        cw = dict(weakest.params["contact_wire"], tension_N=float(weakest.contact_tension_N))
+        check_speed({"contact_wire": cw, "_source": f"{weakest.source} (lowest contact-wire tension on the line)"},
+                    float(speed_kmh))
         self.speed_kmh = float(speed_kmh)
         self.speed_ms = self.speed_kmh / 3.6
         self.dt = sim_cfg["time_step_s"]
@@ -308,6 +320,7 @@ class LineSimulation:
             self.x0 = float(start_m)
         self.x_end = last - 0.5
         self.total_steps = int((self.x_end - self.x0) / (self.speed_ms * self.dt))
+        self._check_memory()
         self._systems: dict[int, SectionSystem] = {}
         self.build_s = 0.0
         self.n_slots = self._max_active()
@@ -321,8 +334,7 @@ class LineSimulation:
         from .kernel import Links
         self.links = Links(src=z, dst=z.copy(), src_dof=np.zeros((0, 2), np.int64), src_w=np.zeros((0, 2)),
                            dst_dof=z.copy(), k=np.zeros(0), c=np.zeros(0), feedback=z.copy())
-        self.actuators = Actuators(sys=z.copy(), dof=z.copy(), nd=z.copy(), buf=np.zeros((0, 1)), pos=z.copy(),
-                                   lag_a=np.zeros(0), cmd=np.zeros(0), f=np.zeros(0), hist=np.zeros((m, 0)))
+        self.actuators = self._actuators(actuators, m)
         self.active: list[int] = self._active_at(self.x0)
         self.windows = self._windows_at(self.x0, self.active)
         # (first step, active sections, their support ranges) each time the stack changes
@@ -330,7 +342,23 @@ class LineSimulation:
         self.D, self.offs = self._stack(self.active, self.windows)
         self.S = self._initial_state()
         self.steps_done = 0
+        self._static_up = self.S.up.copy()
+        self._event_list = list(self._events())
+        self._run = None  # the typed list for the compiled driver, rebuilt when the stack changes
+        self._ctl = np.zeros((1, 3), np.int64)
         self.wall_s = time.perf_counter() - t_start
+
+    def _check_memory(self) -> None:
+        """Refuse (one line) a run whose histories would not fit: checked before anything is built."""
+        from .sanity import GIB, _history_bytes, memory_limit
+
+        n_sec = len(self.line.sections)
+        need = _history_bytes(float(self.total_steps + 1), min(n_sec, 4) * self.n_p, self.body.n_dof, 0)
+        limit, where = memory_limit()
+        if limit is not None and need > limit:
+            raise InputError(f"line run too large: its histories need about {need / GIB:.3g} GiB "
+                             f"({self.total_steps:.3g} steps) but {limit / GIB:.3g} GiB {where}; use a higher "
+                             f"speed (--speed), a larger time step (time_step_s) or a shorter line (--length-km)")
 
     # ------------------------------------------------------------------ sections
     def system(self, k: int) -> SectionSystem:
@@ -622,47 +650,112 @@ class LineSimulation:
         self.stack_log.append((self.steps_done, list(active), dict(windows)))
 
     # ------------------------------------------------------------------ running
+    def _actuators(self, specs, m: int) -> Actuators:
+        from .simulation import ActuatorSpec
+
+        specs = list(specs)
+        for q, sp_ in enumerate(specs):
+            if not isinstance(sp_, ActuatorSpec):
+                raise InputError(f"actuators[{q}] must be an ActuatorSpec, got {type(sp_).__name__}")
+            if sp_.subsystem not in (0, -1):
+                raise InputError(f"actuators[{q}].subsystem must be 0 or -1 (a line run has one), got {sp_.subsystem}")
+            if not 0 <= int(sp_.dof) < self.body.n_dof:
+                raise InputError(f"actuators[{q}].dof must be in 0..{self.body.n_dof - 1}, got {sp_.dof}")
+            if int(sp_.delay_steps) < 0 or not (math.isfinite(sp_.lag_s) and sp_.lag_s >= 0):
+                raise InputError(f"actuators[{q}]: delay_steps and lag_s must be non-negative")
+        n_a = len(specs)
+        nd = np.array([int(sp_.delay_steps) for sp_ in specs], np.int64)
+        lag_a = np.array([1.0 - math.exp(-self.dt / sp_.lag_s) if sp_.lag_s > 0 else 1.0 for sp_ in specs])
+        return Actuators(sys=np.zeros(n_a, np.int64), dof=np.array([int(sp_.dof) for sp_ in specs], np.int64),
+                         nd=nd, buf=np.zeros((n_a, max(int(nd.max()) if n_a else 1, 1))),
+                         pos=np.zeros(n_a, np.int64), lag_a=lag_a, cmd=np.zeros(n_a), f=np.zeros(n_a),
+                         hist=np.zeros((m, n_a)))
+
+    @property
+    def t(self) -> float:
+        return float(self.S.fs[F_T])
+
+    @property
+    def done(self) -> bool:
+        """Whether the run reached the end of the line."""
+        return self.steps_done >= self.total_steps
+
+    def set_command(self, cmd_N: float, actuator: int = 0) -> None:
+        """Command (N) of actuator ``actuator`` for the next steps."""
+        if not (isinstance(cmd_N, (int, float, np.floating)) and math.isfinite(cmd_N)):
+            raise InputError(f"actuator command must be a finite number of newtons, got {cmd_N!r}")
+        self.actuators.cmd[actuator] = float(cmd_N)
+
+    def actuator_force(self, actuator: int = 0) -> float:
+        """Actuator force now (after delay and lag), N."""
+        return float(self.actuators.f[actuator])
+
+    def measurements(self, pantograph: int = 0):
+        """Sensor readings of ``pantograph`` (0 = leading) now: total contact force on its head
+        (every wire), head and frame displacement from the start and velocity, position."""
+        from .simulation import Measurements
+
+        if not -self.n_p <= pantograph < self.n_p:
+            raise InputError(f"pantograph must be in 0..{self.n_p - 1}, got {pantograph!r}")
+        i = pantograph % self.n_p
+        head, frame = i * self.p1, i * self.p1 + self.p1 - 1
+        up, vp, up0 = self.S.up, self.S.vp, self._static_up
+        force = float(sum(self.S.c_lam[s * self.n_p + i] for s in range(self.n_slots)))
+        return Measurements(force, float(up[head] - up0[head]), float(vp[head]), float(up[frame] - up0[frame]),
+                            float(vp[frame]), float(self.x0 + self.speed_ms * self.t + self.offsets[i]))
+
+    def advance(self, n_steps: int) -> int:
+        """Integrate ``n_steps`` more physics steps (fewer at the end of the line); returns the
+        steps done. The stack of sections changes between steps when due."""
+        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+            raise InputError(f"n_steps must be a whole number >= 0, got {n_steps!r}")
+        t0 = time.perf_counter()
+        goal = min(self.total_steps, self.steps_done + int(n_steps))
+        v_dt = self.speed_ms * self.dt
+        start = self.steps_done
+        ctl = self._ctl
+        while self.steps_done < goal:
+            x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
+            ev = self._event_list
+            while ev and ev[0] <= x_now:
+                ev.pop(0)
+                new = self._active_at(x_now)
+                wins = self._windows_at(x_now, new)
+                if new != self.active or wins != self.windows:
+                    self._restack(new, wins)
+                    self._run = None
+            target = goal if not ev else min(goal, self.steps_done + max(1, math.ceil((ev[0] - x_now) / v_dt)))
+            if self._run is None:
+                tup = ((self.D,), (self.S,), (self.hist,), self.actuators, self.links)
+                check_run(*tup, rows=self.total_steps + 1)
+                self._run = new_run_list(tup)
+            chunk = target - self.steps_done
+            ctl[0, C_NSTEPS], ctl[0, C_HOFF] = chunk, self.steps_done
+            advance_runs(self._run, ctl)
+            done = int(ctl[0, C_DONE])
+            self.steps_done += done
+            if done < chunk:
+                self.wall_s += time.perf_counter() - t0
+                self._raise_failure()
+        self.wall_s += time.perf_counter() - t0
+        return self.steps_done - start
+
     def run(self, progress: bool = False) -> "LineResult":
         """Integrate to the end of the line and analyse."""
-        t0 = time.perf_counter()
-        events = list(self._events())
-        v_dt = self.speed_ms * self.dt
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=self.total_steps, unit="step", desc="line", leave=False, delay=2.0)
-        ctl = np.zeros((1, 3), np.int64)
+        chunk = max(1, self.total_steps // 200)
         try:
-            while self.steps_done < self.total_steps:
-                x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
-                while events and events[0] <= x_now:
-                    events.pop(0)
-                if events:
-                    target = min(self.total_steps, self.steps_done + max(1, math.ceil((events[0] - x_now) / v_dt)))
-                else:
-                    target = self.total_steps
-                while self.steps_done < target:
-                    chunk = min(target - self.steps_done, max(1, self.total_steps // 200))
-                    tup = ((self.D,), (self.S,), (self.hist,), self.actuators, self.links)
-                    check_run(*tup, rows=self.steps_done + chunk)
-                    ctl[0, C_NSTEPS], ctl[0, C_HOFF] = chunk, self.steps_done
-                    advance_runs(new_run_list(tup), ctl)
-                    done = int(ctl[0, C_DONE])
-                    self.steps_done += done
-                    if bar is not None:
-                        bar.update(done)
-                    if done < chunk:
-                        self._raise_failure()
-                x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
-                new = self._active_at(x_now)
-                wins = self._windows_at(x_now, new)
-                if new != self.active or wins != self.windows:
-                    self._restack(new, wins)
+            while not self.done:
+                d = self.advance(chunk)
+                if bar is not None:
+                    bar.update(d)
         finally:
             if bar is not None:
                 bar.close()
-        self.wall_s += time.perf_counter() - t0
         return self.result()
 
     def _raise_failure(self) -> None:

@@ -171,3 +171,82 @@ def test_window_option_checked(configs, nominal2):
             LineSimulation(nominal2, pan, sim, 300.0, window=bad)
     with pytest.raises(InputError, match="streaming"):
         LineSimulation(nominal2, pan, sim, 300.0, window=(300.0, 300.0), streaming=False)
+
+
+def test_cli_simulate_line_writes_results(tmp_path, capsys):
+    import json
+
+    from cpvt_env.cli import main
+
+    out = tmp_path / "run"
+    assert main(["simulate", "--line", "ideal", "--length-km", "0.6", "--speed", "250", "--out", str(out),
+                 "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert {"pantographs", "sections", "overlaps", "simulated_s", "wall_s", "build_s", "info"} <= set(res)
+    met = res["pantographs"][0]["metrics"]
+    assert {"mean_N", "std_N", "max_N", "min_N", "loss_pct", "raw_std_N"} <= set(met)
+    assert res["wall_s"] >= res["build_s"] > 0 and res["simulated_s"] > 5.0
+    assert res["info"]["line"]["sections"] == 1 and res["overlaps"] == []
+    for name in ("line_run.json", "line_run.npz", "line_run.csv", "line_run.png"):
+        assert (out / name).stat().st_size > 0
+    # a second run into the same directory is refused without --overwrite
+    assert main(["simulate", "--line", "ideal", "--length-km", "0.6", "--speed", "250", "--out", str(out)]) == 2
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--line", "ideal", "--length-km", "0.5"], "--length-km"),
+    (["--line", "ideal", "--window", "100,100"], "--window"),
+    (["--line", "ideal", "--window", "300"], "--window"),
+    (["--line", "nope"], "unknown line config"),
+    (["--line", "ideal", "--catenary", "re330_like"], "--catenary does not apply"),
+    (["--line", "ideal", "--vehicle", "ave_s103"], "--vehicle does not apply"),
+    (["--length-km", "3"], "--length-km needs --line"),
+    (["--window", "300,300"], "--window needs --line"),
+    (["--line", "ideal", "--pantographs", "3", "--spacing-m", "400"], "too short"),
+])
+def test_cli_simulate_line_bad_args_exit_2(tmp_path, capsys, args, fragment):
+    from cpvt_env.cli import main
+
+    assert main(["simulate", "--speed", "300", "--out", str(tmp_path / "o")] + args) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_closed_loop_on_a_line_equals_the_simulation_api(configs):
+    """A feedback law through advance / measurements / set_command on the 10-span ideal line
+    gives exactly what the same law gives through Simulation on the EN 50318 system."""
+    from cpvt_env.simulation import ActuatorSpec, Simulation, get_system, resolve_configs as rc
+
+    pan, sim = configs
+    spec = ActuatorSpec(dof=0, delay_steps=5, lag_s=0.01)
+    line = generate_line(load_line("ideal"), seed=0, length_m=600.0)
+    ls = LineSimulation(line, pan, sim, 280.0, start_m=0.0, actuators=[spec])
+    ref = Simulation(get_system(*rc("en50318", "en50318", "default")), 280.0, start_m=0.0, actuators=[spec])
+    for _ in range(600):
+        for run in (ls, ref):
+            m = run.measurements(0)
+            run.set_command(-0.5 * (m.contact_force_N - 120.0) - 2.0 * m.head_vel_m_s)
+            run.advance(5)
+        a, b = ls.measurements(0), ref.measurements(0)
+        assert (a.contact_force_N, a.head_disp_m, a.frame_vel_m_s, a.x_m) == \
+            (b.contact_force_N, b.head_disp_m, b.frame_vel_m_s, b.x_m)
+    assert ls.actuator_force(0) == ref.actuator_force(0) != 0.0
+    assert np.array_equal(ls.actuators.hist[:3000], ref.actuators.hist[:3000])
+
+
+def test_line_closed_loop_inputs_checked(configs, ideal3):
+    from cpvt_env.simulation import ActuatorSpec
+
+    pan, sim = configs
+    with pytest.raises(InputError, match="dof"):
+        LineSimulation(ideal3, pan, sim, 300.0, actuators=[ActuatorSpec(dof=7)])
+    with pytest.raises(InputError, match="subsystem"):
+        LineSimulation(ideal3, pan, sim, 300.0, actuators=[ActuatorSpec(dof=0, subsystem=1)])
+    ls = LineSimulation(ideal3, pan, sim, 300.0, actuators=[ActuatorSpec(dof=0)])
+    for bad in (float("nan"), "10", None):
+        with pytest.raises(InputError, match="command"):
+            ls.set_command(bad)
+    with pytest.raises(InputError, match="n_steps"):
+        ls.advance(-1)
+    with pytest.raises(InputError, match="pantograph"):
+        ls.measurements(3)
