@@ -86,7 +86,7 @@ KernelState = namedtuple(
         "u", "v", "a",  # (n,) beam state
         "up", "vp", "ap",  # (p,) body state
         "fs",  # (8,) floats: t, x0 (reference point at t = 0), speed (the rest spare)
-        "ist",  # (8,) ints: step, -, -, iterations_total, loss_steps, max_iter, status, n_slack
+        "ist",  # (8,) ints: step, -, -, iterations_total, loss_steps (a present contact without force), max_iter, status, n_slack
         "c_elem",  # (n_c,) int: element of each contact now (its first node's index in xn)
         "c_pelem",  # (n_c,) int: element of each contact at the previous step
         "c_lam",  # (n_c,) contact forces of the previous step, N
@@ -951,6 +951,11 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
             raise ValueError(where + "inverse windows of the bars outside the beam DOFs")
         if np.any((D.rec_dofs < 0) | (D.rec_dofs >= n)):
             raise ValueError(where + "recorded DOF outside the beam DOFs")
+        if np.any(S.anew[n:] != 0.0) or np.any(S.x1[:BW] != 0.0) or np.any(S.x1[BW + n:] != 0.0) \
+                or np.any(S.x2[:BW] != 0.0) or np.any(S.x2[BW + n:] != 0.0):
+            raise ValueError(where + "the padding of anew, x1 or x2 must be zero (the band sweeps read it)")
+        if D.coef.shape != (7,):
+            raise ValueError(where + "coef must hold the 7 integration coefficients")
         if S.fs.shape[0] < 3 or S.ist.shape[0] < 8:
             raise ValueError(where + "state counters too short")
         for name, a, tail in (("t", H.t, ()), ("x", H.x, ()), ("lam", H.lam, (n_c,)), ("y", H.y, (p,)),

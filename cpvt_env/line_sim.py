@@ -49,6 +49,7 @@ WINDOW_CHECK_M = 20.0  # m: windowed mode: how often (distance run) the windows 
 WINDOW_MIN_M = 150.0  # m: the smallest window margin accepted (two long spans and the check distance)
 OVERLAP_WINDOW_M = 30.0  # m either side of the crossing point: the overlap's force extremes (issue spec)
 RUN_IN_SPANS = 2  # spans at each end of the line left out of the analysis (at least two, issue spec)
+MIN_ANALYSIS_SPANS = 2  # spans every pantograph must cover between run-in and run-out
 
 
 class SectionSystem(CoupledSystem):
@@ -87,8 +88,9 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     """Section ``k`` cut to supports ``i0 .. i1``: the DOFs of the nodes between them, every
     DOF outside held at zero (its static position). Band storage and the factor are the
     sub-matrix's; inverse-column windows are the section's where the column lies four
-    window half widths or more inside the cuts (its entries have decayed below 1e-14 of its
-    peak well before the cut), recomputed on the cut structure elsewhere."""
+    window half widths (at most ``LOCAL_PATCH_MARGIN`` DOFs, at least two half widths) inside
+    the cuts (its entries have decayed below 1e-14 of its peak well before the cut),
+    recomputed on the cut structure elsewhere."""
     import scipy.linalg as sla
 
     from .system import LOCAL_PATCH_MARGIN, _ldl, _row_aligned
@@ -125,7 +127,7 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     bars = np.nonzero((D.d_lo >= a) & (D.d_lo < b) & (D.d_up >= a) & (D.d_up < b))[0]
     half = sysk.window_half_width
     Lw = D.Zc.shape[2]
-    M = min(LOCAL_PATCH_MARGIN, 4 * half)  # columns this far inside the cuts are the section's (as for patches)
+    M = max(min(LOCAL_PATCH_MARGIN, 4 * half), 2 * half + 1)  # columns this far inside the cuts are the section's
     fixed = np.asarray(st.fixed_dofs)
     fixed = fixed[(fixed >= a) & (fixed < b)] - a
     # inverse-column windows: copied inside, recomputed near the cuts
@@ -309,21 +311,26 @@ class LineSimulation:
         self.offsets = [-i * self.spacing_m for i in range(self.n_p)]
         self.bounds = np.array([[s.start_m, s.end_m] for s in line.sections])
         first, last = float(self.bounds[0, 0]), float(self.bounds[-1, 1])
-        if last - first <= self.train_m + 2 * RUN_IN_SPANS * float(line.spans_m.max()) * 2:
-            raise InputError(f"the line ({last - first:.0f} m) is too short for the train ({self.train_m:g} m) "
-                             f"and a run-in and run-out of {RUN_IN_SPANS} spans at each end")
         self.x0 = first + self.train_m + 0.5  # default: the trailing pantograph just past the first anchor
         if start_m is not None:
-            if not (isinstance(start_m, (int, float)) and first + self.train_m <= start_m < last - 1.0):
+            if isinstance(start_m, bool) or not (isinstance(start_m, (int, float, np.integer, np.floating))
+                                                 and first + self.train_m <= start_m < last - 1.0):
                 raise InputError(f"start_m must be in [{first + self.train_m:g}, {last - 1.0:g}) m "
                                  f"(the whole train on the line), got {start_m!r}")
             self.x0 = float(start_m)
         self.x_end = last - 0.5
+        smax = float(line.spans_m.max())
+        need = 2 * self.train_m + (2 * RUN_IN_SPANS + MIN_ANALYSIS_SPANS) * smax + 1.0
+        if self.x_end - self.x0 + self.train_m < need:  # what every pantograph covers, run-in and -out included
+            raise InputError(f"the line from the start ({self.x_end - self.x0 + self.train_m:.0f} m) is too short "
+                             f"for the train ({self.train_m:g} m), a run-in and run-out of {RUN_IN_SPANS} spans "
+                             f"and {MIN_ANALYSIS_SPANS} spans analysed: need about {need:.0f} m")
         self.total_steps = int((self.x_end - self.x0) / (self.speed_ms * self.dt))
-        self._check_memory()
         self._systems: dict[int, SectionSystem] = {}
+        self._profiles: dict[int, tuple] = {}  # released sections: contact-wire nodes and static profile
         self.build_s = 0.0
         self.n_slots = self._max_active()
+        self._check_memory()
         m = self.total_steps + 1
         n_c = self.n_slots * self.n_p
         p = self.body.n_dof
@@ -337,9 +344,9 @@ class LineSimulation:
         self.actuators = self._actuators(actuators, m)
         self.active: list[int] = self._active_at(self.x0)
         self.windows = self._windows_at(self.x0, self.active)
-        # (first step, active sections, their support ranges) each time the stack changes
-        self.stack_log = [(0, list(self.active), dict(self.windows))]
         self.D, self.offs = self._stack(self.active, self.windows)
+        # (first step, active sections, their support ranges, stack DOFs) each time the stack changes
+        self.stack_log = [(0, list(self.active), dict(self.windows), int(self.D.Dinv.shape[0]))]
         self.S = self._initial_state()
         self.steps_done = 0
         self._static_up = self.S.up.copy()
@@ -352,8 +359,8 @@ class LineSimulation:
         """Refuse (one line) a run whose histories would not fit: checked before anything is built."""
         from .sanity import GIB, _history_bytes, memory_limit
 
-        n_sec = len(self.line.sections)
-        need = _history_bytes(float(self.total_steps + 1), min(n_sec, 4) * self.n_p, self.body.n_dof, 0)
+        # the histories, and the per-overlap wire forces of the analysis (two sections at a time)
+        need = _history_bytes(float(self.total_steps + 1), self.n_slots * self.n_p + 2, self.body.n_dof, 0)
         limit, where = memory_limit()
         if limit is not None and need > limit:
             raise InputError(f"line run too large: its histories need about {need / GIB:.3g} GiB "
@@ -561,9 +568,21 @@ class LineSimulation:
         N = n_loc + p
         K0 = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
         fixed = np.concatenate(fixed)
+        # the bars of the touched sections: local DOFs, static elongation, (compression - tension) stiffness,
+        # and where each sits in the stack's bar list
+        bar_pos, pos = {}, 0
+        for k in self.active:
+            bar_pos[k] = pos
+            pos += len(self.piece(k, *self.windows[k]).bars)
+        b_lo = np.concatenate([pcs[k].data.d_lo + loc[k] for k in touched])
+        b_up = np.concatenate([pcs[k].data.d_up + loc[k] for k in touched])
+        b_d0 = np.concatenate([pcs[k].data.d_delta0 for k in touched])
+        b_dk = -np.concatenate([pcs[k].data.d_dk for k in touched])
+        b_at = np.concatenate([bar_pos[k] + np.arange(len(pcs[k].bars)) for k in touched])
         f0 = np.concatenate([np.zeros(n_loc), S.fconst])
         kc = self.sim_cfg["contact_stiffness_N_per_m"]
         on = np.ones(len(geo), bool)
+        slack = np.zeros(len(b_lo), bool)
         for _ in range(100):
             r2, c2, v2 = [], [], []
             f = f0.copy()
@@ -572,25 +591,30 @@ class LineSimulation:
                     r2.append(np.repeat(gi, len(gi))); c2.append(np.tile(gi, len(gi)))
                     v2.append(kc * np.outer(gv, gv).ravel())
                     f[gi] += kc * zs * gv
+            for j in np.nonzero(slack)[0]:  # a slack bar's true force: its stiffness change on g = e_up - e_lo
+                gi, gv = np.array([b_up[j], b_lo[j]]), np.array([1.0, -1.0])
+                r2.append(np.repeat(gi, 2)); c2.append(np.tile(gi, 2)); v2.append(b_dk[j] * np.outer(gv, gv).ravel())
+                f[b_lo[j]] += b_dk[j] * b_d0[j]
+                f[b_up[j]] -= b_dk[j] * b_d0[j]
             Kt = K0 + (sp.csr_matrix((np.concatenate(v2), (np.concatenate(r2), np.concatenate(c2))), shape=(N, N))
                        if r2 else 0)
             Kt = _pin(Kt, fixed)
             f[fixed] = 0.0
             u = spla.spsolve(Kt.tocsc(), f)
             pen = np.array([gv @ u[gi] - zs for (_, _, gi, gv, zs) in geo])
-            new_on = pen > 0.0
-            if np.array_equal(new_on, on):
+            eps = b_d0 + u[b_up] - u[b_lo]
+            new_on, new_slack = pen > 0.0, eps < 0.0
+            if np.array_equal(new_on, on) and np.array_equal(new_slack, slack):
                 break
-            on = new_on
+            on, slack = new_on, new_slack
         else:
-            raise SimulationError(f"static equilibrium at x = {x0} m: contact iteration did not converge")
+            raise SimulationError(f"static equilibrium at x = {x0} m: contact/dropper iteration did not converge")
         for k in touched:
             nk = pcs[k].n
             S.u[self.offs[k]:self.offs[k] + nk] = u[loc[k]:loc[k] + nk]
         S.up[:] = u[n_loc:]
-        # dropper slackness in the static state is not modelled at the start (all taut): refuse if not so
-        if np.any(self.D.d_delta0 + S.u[self.D.d_up] - S.u[self.D.d_lo] < 0.0):
-            raise SimulationError(f"static equilibrium at x = {x0} m has slack droppers; start elsewhere")
+        S.slack[b_at] = slack.astype(np.int8)
+        S.c_prev[b_at] = np.where(slack, b_dk * eps, 0.0)
         for g, (k, i, gi, gv, zs) in enumerate(geo):
             slot = self.active.index(k)
             c = slot * self.n_p + i
@@ -647,7 +671,10 @@ class LineSimulation:
                 S.c_lam[cn] = S_old.c_lam[co]
                 S.c_N[cn] = S_old.c_N[co]
         self.D, self.S, self.offs, self.active, self.windows = D, S, offs, list(active), dict(windows)
-        self.stack_log.append((self.steps_done, list(active), dict(windows)))
+        self.stack_log.append((self.steps_done, list(active), dict(windows), int(D.Dinv.shape[0])))
+        if self.streaming:  # sections behind the train are not needed again: keep only their profile
+            for k in [k for k in self._systems if k < min(active)]:
+                self._release(k)
 
     # ------------------------------------------------------------------ running
     def _actuators(self, specs, m: int) -> Actuators:
@@ -682,13 +709,21 @@ class LineSimulation:
 
     def set_command(self, cmd_N: float, actuator: int = 0) -> None:
         """Command (N) of actuator ``actuator`` for the next steps."""
-        if not (isinstance(cmd_N, (int, float, np.floating)) and math.isfinite(cmd_N)):
+        if isinstance(cmd_N, bool) or not (isinstance(cmd_N, (int, float, np.floating, np.integer))
+                                           and math.isfinite(cmd_N)):
             raise InputError(f"actuator command must be a finite number of newtons, got {cmd_N!r}")
-        self.actuators.cmd[actuator] = float(cmd_N)
+        self.actuators.cmd[self._actuator_index(actuator)] = float(cmd_N)
+
+    def _actuator_index(self, actuator) -> int:
+        n_a = self.actuators.dof.shape[0]
+        if isinstance(actuator, bool) or not isinstance(actuator, (int, np.integer)) or not 0 <= actuator < n_a:
+            raise InputError(f"actuator must be in 0..{n_a - 1}, got {actuator!r}" if n_a else
+                             "this run has no actuators (LineSimulation(..., actuators=[ActuatorSpec(...)]))")
+        return int(actuator)
 
     def actuator_force(self, actuator: int = 0) -> float:
         """Actuator force now (after delay and lag), N."""
-        return float(self.actuators.f[actuator])
+        return float(self.actuators.f[self._actuator_index(actuator)])
 
     def measurements(self, pantograph: int = 0):
         """Sensor readings of ``pantograph`` (0 = leading) now: total contact force on its head
@@ -775,15 +810,41 @@ class LineSimulation:
         cols = [s * self.n_p + i for s in range(self.n_slots)]
         return self.hist.lam[:m, cols].sum(axis=1)
 
-    def wire_forces(self, i: int) -> np.ndarray:
-        """Force (N) of each section's contact wire on pantograph ``i``: (steps, n_sections)."""
+    def section_force(self, i: int, k: int) -> np.ndarray:
+        """Force (N) of section ``k``'s contact wire on pantograph ``i``, per step done (zero
+        while the section is not simulated)."""
         m = self.steps_done
-        out = np.zeros((m, len(self.line.sections)))
-        log = self.stack_log + [(m, None, None)]
-        for (s0, active, _), (s1, _, _) in zip(log[:-1], log[1:]):
-            for k in active:
-                out[s0:s1, k] = self.hist.lam[s0:s1, active.index(k) * self.n_p + i]
+        out = np.zeros(m)
+        log = self.stack_log + [(m, None, None, 0)]
+        for (s0, active, _, _), (s1, _, _, _) in zip(log[:-1], log[1:]):
+            if k in active:
+                out[s0:s1] = self.hist.lam[s0:s1, active.index(k) * self.n_p + i]
         return out
+
+    def wire_forces(self, i: int) -> np.ndarray:
+        """Force (N) of each section's contact wire on pantograph ``i``: (steps, n_sections)
+        (dense: steps x sections doubles; the analysis uses :meth:`section_force`)."""
+        return np.column_stack([self.section_force(i, k) for k in range(len(self.line.sections))])
+
+    def _release(self, k: int) -> None:
+        """Drop section ``k``'s system and windows, keeping its contact-wire profile for the analysis."""
+        st = self._systems.pop(k).structure
+        self._profiles[k] = (st.x.copy(), st.z_contact.copy())
+        for key in [q for q in self._pieces if q[0] == k]:
+            del self._pieces[key]
+
+    def static_height(self, k: int, x: float) -> float:
+        """Static contact-wire height (m, above working height) of section ``k`` at ``x``."""
+        if k in self._systems:
+            return float(self._systems[k].structure.static_height(x)[0])
+        if k not in self._profiles:
+            return float(self.system(k).structure.static_height(x)[0])
+        from .fem import hermite
+
+        xn, z = self._profiles[k]
+        e = min(max(int(np.searchsorted(xn, x, side="right") - 1), 0), len(xn) - 2)
+        h = xn[e + 1] - xn[e]
+        return float(hermite((x - xn[e]) / h, h) @ np.array([z[e, 0], z[e, 1], z[e + 1, 0], z[e + 1, 1]]))
 
     def analysis_range(self) -> tuple[float, float]:
         """Stretch of line (m) every pantograph's metrics cover: past the leading one's start
@@ -791,9 +852,10 @@ class LineSimulation:
         masts = self.line.masts_m
         a = self.x0 + RUN_IN_SPANS * float(self.line.spans_m.max())
         b = self.x_end - self.train_m - RUN_IN_SPANS * float(self.line.spans_m.max())
-        xa = masts[masts >= a][0]
-        xb = masts[masts <= b][-1]
-        return float(xa), float(xb)
+        xa, xb = masts[masts >= a], masts[masts <= b]
+        if not len(xa) or not len(xb) or xb[-1] <= xa[0]:
+            raise InputError(f"no stretch of line between the run-in ({a:.0f} m) and the run-out ({b:.0f} m)")
+        return float(xa[0]), float(xb[-1])
 
     def result(self) -> LineResult:
         m = self.steps_done
@@ -827,27 +889,35 @@ class LineSimulation:
                             "max_N": float(f.max()), "min_N": float(f.min()),
                             "loss_pct": float(100.0 * np.count_nonzero(F[sel] <= 0.0) / max(1, sel.sum()))})
             secs.append(per)
-            WF = self.wire_forces(i)
             per_ov = []
+            dx = self.speed_ms * self.dt
             for j, (s_m, e_m, mid_m) in enumerate(self.line.overlaps):
                 sel = (x >= mid_m - OVERLAP_WINDOW_M) & (x <= mid_m + OVERLAP_WINDOW_M)
-                if not np.any(sel) or x[0] > mid_m - OVERLAP_WINDOW_M or x[-1] < mid_m + OVERLAP_WINDOW_M:
+                if not np.any(sel) or x[0] > s_m or x[-1] < e_m:
                     per_ov.append(None)
                     continue
                 f = filt[sel]
-                both = (WF[:, j] > 0.0) & (WF[:, j + 1] > 0.0)
-                inrun = (x >= s_m) & (x <= e_m)
-                new_leads = np.nonzero(inrun & (WF[:, j + 1] > WF[:, j]))[0]
+                rows = np.nonzero((x >= s_m) & (x <= e_m))[0]
+                xo = x[rows]
+                f_out, f_in = self.section_force(i, j)[rows], self.section_force(i, j + 1)[rows]
+                both = (f_out > 0.0) & (f_in > 0.0)
+                # the hand-over: where the in-running wire starts to carry more than the other for good
+                behind = np.nonzero(f_in <= f_out)[0]
+                k_h = (behind[-1] + 1) if len(behind) else 0
+                handed = k_h < len(rows)
+                r_h = rows[k_h] if handed else None
+                touched_in, touched_out = np.nonzero(f_in > 0.0)[0], np.nonzero(f_out > 0.0)[0]
                 per_ov.append({
                     "start_m": float(s_m), "end_m": float(e_m), "mid_m": float(mid_m),
                     "max_N": float(f.max()), "min_N": float(f.min()),
                     "loss_steps": int(np.count_nonzero(F[sel] <= 0.0)),
-                    "handover_m": float(x[new_leads[0]]) if len(new_leads) else None,
+                    "handover_m": float(x[r_h]) if handed else None,
                     # static height of the in-running wire there (m above working height), and the head's
-                    "handover_wire_height_m": (float(self.system(j + 1).structure.static_height(x[new_leads[0]])[0])
-                                               if len(new_leads) else None),
-                    "handover_head_height_m": float(h.y[new_leads[0], i * self.p1]) if len(new_leads) else None,
-                    "both_wires_m": [float(x[both].min()), float(x[both].max())] if np.any(both) else None,
+                    "handover_wire_height_m": self.static_height(j + 1, float(x[r_h])) if handed else None,
+                    "handover_head_height_m": float(h.y[r_h, i * self.p1]) if handed else None,
+                    "in_running_first_touch_m": float(xo[touched_in[0]]) if len(touched_in) else None,
+                    "out_of_running_last_touch_m": float(xo[touched_out[-1]]) if len(touched_out) else None,
+                    "both_wires_length_m": float(np.count_nonzero(both) * dx),
                 })
             ovs.append(per_ov)
         sections = [{"index": k, "start_m": float(a), "end_m": float(b),
@@ -857,7 +927,7 @@ class LineSimulation:
         info = {"speed_kmh": self.speed_kmh, "pantographs": self.n_p, "spacing_m": self.spacing_m,
                 "sections_built": len(self._systems), "slots": self.n_slots, "steps": m,
                 "run_in_spans": RUN_IN_SPANS, "analysis_m": [xa, xb],
-                "n_dof_max": max(sum(self.piece(k, *w[k]).n for k in act) for _, act, w in self.stack_log),
+                "n_dof_max": max(n for _, _, _, n in self.stack_log),
                 "window_m": None if self.window is None else list(self.window),
                 "stack_changes": len(self.stack_log) - 1}
         hist = {"t_s": t, "x_m": h.x[:m], "contact_force_N": np.column_stack([self.force(i) for i in range(self.n_p)]),

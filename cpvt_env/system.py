@@ -67,7 +67,7 @@ class CoupledSystem:
         Zc_start, Zc, Zd_start, Zd, half = self._inverse_windows(Lb, Ab)
         n_drop = len(st.bar_dofs)
         n_c = len(self.contacts[0])
-        seg = band_segments(sp.csr_matrix(st.M) + sp.csr_matrix(st.K), bwk)
+        seg = band_segments(abs(sp.csr_matrix(st.M)) + abs(sp.csr_matrix(st.K)), bwk)  # no cancellation in the pattern
         self.data = KernelData(
             coef=np.array([dt, ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta, alpha, beta]),
             **_row_aligned(Mb, "M"), **_row_aligned(Kb, "K"), **_ldl(Lb), seg=seg,

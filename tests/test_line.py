@@ -204,8 +204,9 @@ def test_overlaps_meet_and_cover_the_line(realistic, seed):
         assert (start, end) == (B.start_m, A.end_m) and start < mid < end
         assert np.all(np.isin(A.supports_m[:-(n + 1)], line.masts_m))
         # at the anchors the out-of-running wire is raised to raise_at_anchor_m (+ height error)
-        assert A.support_height_m[-1] == pytest.approx(ov["raise_at_anchor_m"])
-        assert B.support_height_m[0] == pytest.approx(ov["raise_at_anchor_m"])
+        dza, dzb = line.deviations[k]["support_dz_m"][-1], line.deviations[k + 1]["support_dz_m"][0]
+        assert A.support_height_m[-1] == pytest.approx(ov["raise_at_anchor_m"] + dza)
+        assert B.support_height_m[0] == pytest.approx(ov["raise_at_anchor_m"] + dzb)
         # both sections have droppers in every overlap span
         for s in range(n):
             x0, x1 = B.supports_m[s], B.supports_m[s + 1]
@@ -494,3 +495,128 @@ def test_ideal_line_elasticity_is_en50318s():
     p = el["per_section"][0]
     assert p["min_mm_per_N"] == pytest.approx(ref["min_mm_per_N"], rel=0.01)
     assert p["max_mm_per_N"] == pytest.approx(ref["max_mm_per_N"], rel=0.01)
+
+
+# ----------------------------------------------------------------------------- correlated contact-wire height
+def _height_samples(line):
+    """Per section: positions and height deviations of every support and dropper, in x order."""
+    out = []
+    for sec, dev in zip(line.sections, line.deviations):
+        x = np.concatenate([sec.supports_m, sec.droppers_m] + [s.droppers_m for s in sec.stitches])
+        dz = np.concatenate([dev["support_dz_m"], dev["dropper_dz_m"]] + [s["dz_m"] for s in dev["stitches"]])
+        order = np.argsort(x, kind="stable")
+        out.append((x[order], dz[order]))
+    return out
+
+
+def _with_height(cfg, **hz):
+    out = copy.deepcopy(cfg)
+    out["tolerances"]["contact_wire_height"] = {"model": "independent", "sigma_m": 0.0,
+                                                "correlation_length_m": None, "limit_m": 0.03, **hz}
+    return out
+
+
+def test_realistic_uses_the_correlated_height_model(realistic, re_cat):
+    from cpvt_env.line import validate_line
+
+    hz = realistic["tolerances"]["contact_wire_height"]
+    assert hz["model"] == "psd" and hz["sigma_m"] == 0.01 and hz["correlation_length_m"] == 30.0
+    assert hz["limit_m"] == 0.03
+    data = raw("realistic")
+    data["tolerances"]["contact_wire_height"] = {"sigma_m": 0.002, "limit_m": 0.03}
+    assert validate_line(data, "x.yaml", re_cat)["tolerances"]["contact_wire_height"]["model"] == "independent"
+
+
+def test_correlated_height_rms_and_neighbour_correlation(realistic):
+    """RMS: over ~21 km of wire (sections and overlaps) the sample variance of a process with
+    covariance exp(-r^2/(2 ell^2)) has a relative std of about sqrt(2 sqrt(pi) ell / L) = 7 %, i.e. 3.5 %
+    on the RMS; clipping at 3 sigma removes 0.3 %: +-12 % is over 3 standard errors. Neighbours:
+    consecutive points (supports, droppers, stitch droppers) are at most d_max apart; the profile gives
+    them the correlation exp(-d^2/(2 ell^2)) >= exp(-d_max^2/(2 ell^2)) (0.94 at 10.5 m, ell 30 m); the
+    estimate over thousands of pairs is allowed 0.03 below that. The independent model's neighbours
+    are uncorrelated (|r| < 0.1)."""
+    hz = realistic["tolerances"]["contact_wire_height"]
+    sig, ell = hz["sigma_m"], hz["correlation_length_m"]
+    line = generate_line(realistic, 3, 20_000.0)
+    samples = _height_samples(line)
+    dz = np.concatenate([s[1] for s in samples])
+    assert np.abs(dz).max() <= hz["limit_m"]
+    assert 0.88 * sig < np.sqrt(np.mean(dz ** 2)) < 1.12 * sig
+    a = np.concatenate([s[1][:-1] for s in samples])
+    b = np.concatenate([s[1][1:] for s in samples])
+    gap = np.concatenate([np.diff(s[0]) for s in samples])
+    d_max = gap.max()
+    assert 0.0 < gap.min() and d_max < 12.0
+    bound = float(np.exp(-d_max ** 2 / (2 * ell ** 2)))
+    assert np.corrcoef(a, b)[0, 1] > bound - 0.03
+    ind = generate_line(_with_height(realistic, sigma_m=0.01), 3, 20_000.0)
+    si = _height_samples(ind)
+    ai = np.concatenate([s[1][1:-2] for s in si])  # interior supports and droppers (anchors are zero here)
+    bi = np.concatenate([s[1][2:-1] for s in si])
+    assert abs(np.corrcoef(ai, bi)[0, 1]) < 0.1
+
+
+def test_correlated_height_same_seed_same_profile(realistic):
+    a, b = generate_line(realistic, 11, 3_000.0), generate_line(realistic, 11, 3_000.0)
+    for da, db in zip(_height_samples(a), _height_samples(b)):
+        assert np.array_equal(da[1], db[1]) and np.any(da[1] != 0.0)
+    c = generate_line(realistic, 12, 3_000.0)
+    assert not np.array_equal(a.deviations[0]["dropper_dz_m"][:10], c.deviations[0]["dropper_dz_m"][:10])
+    # the profile at a point does not depend on where the line ends: a longer line keeps the first sections
+    d = generate_line(realistic, 11, 6_000.0)
+    for k in range(len(a.sections) - 1):
+        assert np.array_equal(a.deviations[k]["dropper_dz_m"], d.deviations[k]["dropper_dz_m"])
+        assert np.array_equal(a.deviations[k]["support_dz_m"], d.deviations[k]["support_dz_m"])
+
+
+def test_overlap_wires_have_their_own_profiles(realistic):
+    line = generate_line(realistic, 4, 3_000.0)
+    A, B = line.sections[0], line.sections[1]
+    n = line.overlap_spans[0]
+    za, zb = line.deviations[0]["support_dz_m"][-(n + 1):], line.deviations[1]["support_dz_m"][:n + 1]
+    assert np.array_equal(A.supports_m[-(n + 1):], B.supports_m[:n + 1]) and not np.allclose(za, zb)
+
+
+def test_height_model_does_not_change_other_draws(realistic):
+    ind = _with_height(realistic, sigma_m=0.002)
+    a, b = generate_line(ind, 6, 5_000.0), generate_line(realistic, 6, 5_000.0)
+    assert np.array_equal(a.masts_m, b.masts_m) and np.array_equal(a.design_spans_m, b.design_spans_m)
+    assert len(a.sections) == len(b.sections)
+    for sa, sb, da, db in zip(a.sections, b.sections, a.deviations, b.deviations):
+        assert np.array_equal(sa.droppers_m, sb.droppers_m)
+        assert np.array_equal(sa.steady_arm_scale, sb.steady_arm_scale)
+        assert sa.contact_tension_N == sb.contact_tension_N and sa.messenger_tension_N == sb.messenger_tension_N
+        assert [s.tension_N for s in sa.stitches] == [s.tension_N for s in sb.stitches]
+        assert [s["dx_m"].tolist() for s in da["stitches"]] == [s["dx_m"].tolist() for s in db["stitches"]]
+        assert not np.array_equal(da["dropper_dz_m"], db["dropper_dz_m"])
+    # and the independent model's draws are what they were before the psd model existed
+    c = generate_line(_with_height(realistic, sigma_m=0.002, model="independent"), 6, 5_000.0)
+    assert np.array_equal(a.deviations[1]["dropper_dz_m"], c.deviations[1]["dropper_dz_m"])
+
+
+@pytest.mark.parametrize("hz, fragment", [
+    ({"model": "psd", "sigma_m": 0.01}, "contact_wire_height.correlation_length_m: missing key (needed by model: psd)"),
+    ({"sigma_m": 0.01, "correlation_length_m": 30.0}, "contact_wire_height.correlation_length_m: only for model: psd"),
+    ({"model": "fractal", "sigma_m": 0.01}, "contact_wire_height.model: must be one of independent, psd"),
+    ({"model": "psd", "sigma_m": 0.01, "correlation_length_m": 0.0}, "correlation_length_m: must be > 0"),
+])
+def test_bad_height_model_one_line_error(tmp_path, re_cat, hz, fragment):
+    data = raw("realistic")
+    data["tolerances"]["contact_wire_height"] = hz
+    with pytest.raises(ConfigError) as exc:
+        load_line(write(tmp_path, data), catenary=re_cat)
+    assert fragment in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+
+
+@pytest.mark.skipif(not HAS_RE330, reason="configs/catenary/re330_like.yaml not there yet")
+@pytest.mark.parametrize("seeds", [range(0, 5), range(5, 10)])
+def test_realistic_correlated_heights_build(seeds):
+    """Shape finding holds every section of realistic seeds 0..9 (3 km) in tension with the
+    correlated heights (the independent model at sigma 2 mm failed seeds 12, 18, 24, 37 of 0..39)."""
+    from cpvt_env.catenary import build_catenary_layout
+
+    cfg = load_line("realistic")
+    assert cfg["tolerances"]["contact_wire_height"]["model"] == "psd"
+    for seed in seeds:
+        for sec in generate_line(cfg, seed, 3_000.0).sections:
+            assert build_catenary_layout(sec, 0.5).dropper_tension0.min() > 0, (seed, sec.name)

@@ -37,8 +37,13 @@ overlaps:
 tolerances:
   span_length_m: [-2.0, 1.0]   # m; realised minus design span, uniform; construction tolerance +1/-2 m [unsure]
   dropper_position_sigma_m: 0.1  # m; Gaussian; Song et al. 2021 model it as Gaussian, sigma not readable; assumption: 0.1 m
-  contact_wire_height:         # at every support and dropper, Gaussian, clipped to the band
-    sigma_m: 0.002             # m; assumption: independent per point; larger sigma makes kinks (27 kN) that need compressive droppers
+  contact_wire_height:         # one smooth random profile per section (its own wire), sampled at every support and dropper
+    # Song et al. 2021 model the vertical deviation by a PSD, coefficients not readable; assumption: Gaussian-correlated
+    # process, one-sided PSD G(k) = sigma^2 ell sqrt(2/pi) exp(-(k ell)^2/2), k in rad/m (cpvt_env/line.py)
+    model: psd
+    sigma_m: 0.01              # m; assumption: RMS 10 mm, a third of the +-30 mm band (no measured RMS read)
+    correlation_length_m: 30.0 # m; assumption: deviations vary over spans, not dropper to dropper: droppers only pull, so
+                               # at 27 kN the rms curvature sqrt(3) sigma/ell^2 is kept at 5 % of the wire's m g / T
     limit_m: 0.03              # m; +-30 mm maintenance band (Bane NOR, systems after 2016) [src; +-30 mm derived]
   tension_pct: 2.0             # %; uniform +-2 % per section and wire, per stitch wire; assumption: tensioning-device error
   steady_arm_scale_pct: 10.0   # %; uniform +-10 % per support on the steady-arm stiffness; assumption: fitting scatter
