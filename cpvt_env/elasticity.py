@@ -20,18 +20,26 @@ import scipy.sparse.linalg as spla
 from .errors import InputError
 
 
+FLEX_BLOCK = 32  # right-hand sides per solve: wide dense blocks are slow (memory) and load-sensitive (threads)
+
+
 def flexibility(cat, xs) -> np.ndarray:
     """Static uplift (m) of the contact wire at each position ``xs`` (m) per newton of
     upward force there, from ``cat.K`` (pinned DOFs held at zero)."""
     xs = np.atleast_1d(np.asarray(xs, dtype=float))
     shapes = [cat.shape_at(float(x)) for x in xs]
-    F = np.zeros((cat.n_dof, len(xs)))
-    for j, (dofs, N) in enumerate(shapes):
-        F[dofs, j] += N
-    F[cat.fixed_dofs] = 0.0
-    U = spla.splu(sp.csc_matrix(cat.K)).solve(F)
-    U[cat.fixed_dofs] = 0.0
-    return np.array([N @ U[dofs, j] for j, (dofs, N) in enumerate(shapes)])
+    lu = spla.splu(sp.csc_matrix(cat.K))  # one factorisation; the right-hand sides in blocks (dense n x block)
+    out = np.empty(len(xs))
+    for b0 in range(0, len(xs), FLEX_BLOCK):
+        blk = shapes[b0:b0 + FLEX_BLOCK]
+        F = np.zeros((cat.n_dof, len(blk)))
+        for j, (dofs, N) in enumerate(blk):
+            F[dofs, j] += N
+        F[cat.fixed_dofs] = 0.0
+        U = lu.solve(F)
+        U[cat.fixed_dofs] = 0.0
+        out[b0:b0 + len(blk)] = [N @ U[dofs, j] for j, (dofs, N) in enumerate(blk)]
+    return out
 
 
 def catenary_elasticity(cat, points: int = 121, name: str | None = None) -> dict:

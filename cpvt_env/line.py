@@ -861,7 +861,6 @@ def plot_line(line: Line, path) -> Path:
 
 
 # ----------------------------------------------------------------------------- static elasticity
-_ELASTICITY_BLOCK = 32  # positions per flexibility() call (its multi-right-hand-side solve)
 
 
 def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) -> dict:
@@ -906,10 +905,7 @@ def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) ->
         a, b = (float(X[1]), float(X[-2])) if len(X) > 3 else (float(X[0]), float(X[-1]))
         xs = np.linspace(a, b, max(int(math.ceil((b - a) / step_m - 1e-9)), 2) + 1)
         cat = build_catenary_layout(sec, element_length_m)
-        # blocks of _ELASTICITY_BLOCK positions: a factorisation of K costs ~0.01 s, a dense solve with
-        # ~1400 right-hand sides 2.6 s alone and 38 s on a loaded machine (OpenBLAS threads), 32 at a time 0.5 s
-        e = np.concatenate([flexibility(cat, xs[i:i + _ELASTICITY_BLOCK])
-                            for i in range(0, len(xs), _ELASTICITY_BLOCK)]) * 1e3  # mm/N
+        e = flexibility(cat, xs) * 1e3  # mm/N (one factorisation, right-hand sides in blocks)
         r0 = crossings[k - 1] if k > 0 else -np.inf
         r1 = crossings[k] if k < len(crossings) else np.inf
         run = (xs >= r0) & (xs <= r1)
