@@ -328,6 +328,7 @@ class LineSimulation:
         self.total_steps = int((self.x_end - self.x0) / (self.speed_ms * self.dt))
         self._systems: dict[int, SectionSystem] = {}
         self._profiles: dict[int, tuple] = {}  # released sections: contact-wire nodes and static profile
+        self._builds = 0  # section systems built (a released one built again counts twice)
         self.build_s = 0.0
         self.n_slots = self._max_active()
         self._check_memory()
@@ -373,6 +374,7 @@ class LineSimulation:
         if k not in self._systems:
             t0 = time.perf_counter()
             self._systems[k] = SectionSystem(self.line.sections[k], self.body, self.offsets, self.sim_cfg)
+            self._builds += 1
             self.build_s += time.perf_counter() - t0
         return self._systems[k]
 
@@ -925,7 +927,7 @@ class LineSimulation:
         overlaps = [{"index": j, "start_m": float(o[0]), "end_m": float(o[1]), "mid_m": float(o[2]),
                      "pantographs": [ovs[i][j] for i in range(self.n_p)]} for j, o in enumerate(self.line.overlaps)]
         info = {"speed_kmh": self.speed_kmh, "pantographs": self.n_p, "spacing_m": self.spacing_m,
-                "sections_built": len(self._systems), "slots": self.n_slots, "steps": m,
+                "section_builds": self._builds, "slots": self.n_slots, "steps": m,
                 "run_in_spans": RUN_IN_SPANS, "analysis_m": [xa, xb],
                 "n_dof_max": max(n for _, _, _, n in self.stack_log),
                 "window_m": None if self.window is None else list(self.window),

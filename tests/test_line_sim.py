@@ -40,7 +40,7 @@ def test_streamed_sections_equal_all_sections_simulated_throughout(configs, idea
     reached again is exact: the run equals one that simulates every section all along."""
     pan, sim = configs
     a = LineSimulation(ideal3, pan, sim, 300.0)
-    a.run()
+    assert a.run().info["section_builds"] == len(ideal3.sections)  # each built once, when first needed
     b = LineSimulation(ideal3, pan, sim, 300.0, streaming=False)
     b.run()
     assert len(a.stack_log) > 2 and a.n_slots < b.n_slots == 3
