@@ -319,12 +319,9 @@ class LineSimulation:
                                  f"(the whole train on the line), got {start_m!r}")
             self.x0 = float(start_m)
         self.x_end = last - 0.5
-        smax = float(line.spans_m.max())
-        need = 2 * self.train_m + (2 * RUN_IN_SPANS + MIN_ANALYSIS_SPANS) * smax + 1.0
-        if self.x_end - self.x0 + self.train_m < need:  # what every pantograph covers, run-in and -out included
-            raise InputError(f"the line from the start ({self.x_end - self.x0 + self.train_m:.0f} m) is too short "
-                             f"for the train ({self.train_m:g} m), a run-in and run-out of {RUN_IN_SPANS} spans "
-                             f"and {MIN_ANALYSIS_SPANS} spans analysed: need about {need:.0f} m")
+        if self.x_end - self.x0 < 1.0:
+            raise InputError(f"the line ({last - first:.0f} m) is too short for the train ({self.train_m:g} m) "
+                             f"to start at {self.x0:g} m: it ends at {last:g} m")
         self.total_steps = int((self.x_end - self.x0) / (self.speed_ms * self.dt))
         self._systems: dict[int, SectionSystem] = {}
         self._profiles: dict[int, tuple] = {}  # released sections: contact-wire nodes and static profile
@@ -723,6 +720,12 @@ class LineSimulation:
                              "this run has no actuators (LineSimulation(..., actuators=[ActuatorSpec(...)]))")
         return int(actuator)
 
+    def switch_off_actuators(self) -> None:
+        """Zero every actuator's command, force and delay line (the run goes on passive)."""
+        self.actuators.cmd[:] = 0.0
+        self.actuators.f[:] = 0.0
+        self.actuators.buf[:] = 0.0
+
     def actuator_force(self, actuator: int = 0) -> float:
         """Actuator force now (after delay and lag), N."""
         return float(self.actuators.f[self._actuator_index(actuator)])
@@ -777,8 +780,22 @@ class LineSimulation:
         self.wall_s += time.perf_counter() - t0
         return self.steps_done - start
 
+    def check_analysable(self) -> None:
+        """Refuse (one line) a run whose pantographs would not all cover a run-in, ``MIN_ANALYSIS_SPANS``
+        analysed spans and a run-out: checked before integrating, not after (:meth:`run` does)."""
+        smax = float(self.line.spans_m.max())
+        need = 2 * self.train_m + (2 * RUN_IN_SPANS + MIN_ANALYSIS_SPANS) * smax + 1.0
+        if self.x_end - self.x0 + self.train_m < need:  # what every pantograph covers, run-in and -out included
+            raise InputError(f"the line from the start ({self.x_end - self.x0 + self.train_m:.0f} m) is too short "
+                             f"for the train ({self.train_m:g} m), a run-in and run-out of {RUN_IN_SPANS} spans "
+                             f"and {MIN_ANALYSIS_SPANS} spans analysed: need about {need:.0f} m")
+        self.analysis_range()
+
     def run(self, progress: bool = False) -> "LineResult":
-        """Integrate to the end of the line and analyse."""
+        """Integrate to the end of the line and analyse (refused up front when the line is too
+        short for the analysis: :meth:`check_analysable`)."""
+        if self.steps_done == 0:
+            self.check_analysable()
         bar = None
         if progress:
             from tqdm import tqdm
@@ -952,6 +969,7 @@ def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300
     _, pan, sim = resolve_configs("en50318", pantograph, simulation)
     ln = generate_line(load_line(line), seed, length_m)
     ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m, window=window)
+    ls.check_analysable()
     res = ls.run(progress=progress)
     res.wall_s = time.perf_counter() - t0
     res.info["line"] = ln.summary()

@@ -123,7 +123,7 @@ def test_two_pantographs_on_a_line(configs, ideal3):
 def test_bad_line_run_inputs(configs, ideal3, kw, match):
     pan, sim = configs
     with pytest.raises(InputError, match=match):
-        LineSimulation(ideal3, pan, sim, **kw)
+        LineSimulation(ideal3, pan, sim, **kw).check_analysable()
 
 
 @pytest.mark.parametrize("catenary", ["en50318", "re330_like"])

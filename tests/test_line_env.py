@@ -1,0 +1,113 @@
+"""cpvt_env/ActivePantographLine-v0: active control along generated lines."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_env.analysis import contact_metrics
+from cpvt_env.envs.line_env import ActivePantographLineEnv
+from cpvt_env.line_sim import LineSimulation
+
+FAST = dict(line="ideal", line_length_m=1200.0, episode_m=120.0, run_in_m=60.0, speed_kmh=(250.0, 300.0))
+
+
+def test_gymnasium_env_checker():
+    env = gym.make("cpvt_env/ActivePantographLine-v0", **FAST)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def _episode(env, seed, actions=0.3):
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    while True:
+        obs, r, te, tr, info = env.step(np.array([actions], np.float32))
+        out.append(obs)
+        rewards.append(r)
+        if te or tr:
+            return np.array(out), np.array(rewards), info
+
+
+def test_same_seed_same_episode_and_reset_options():
+    env = ActivePantographLineEnv(**FAST)
+    o1, r1, i1 = _episode(env, 5)
+    o2, r2, i2 = _episode(env, 5)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and i1["metrics"] == i2["metrics"]
+    o3, _, _ = _episode(env, 6)
+    assert not np.array_equal(o1[:5], o3[:5])
+    env.reset(seed=1, options={"line_seed": 3, "speed_kmh": 280.0})
+    assert env.line_seed == 3 and env.speed_kmh == 280.0
+    with pytest.raises(ValueError, match="unknown"):
+        env.reset(options={"track_class": 3})
+    with pytest.raises(ValueError, match="line_seed"):
+        env.reset(options={"line_seed": -1})
+
+
+def test_passive_episode_metrics_are_the_line_run_s():
+    """With zero actions the episode's final metrics are those of a passive line run from the
+    same start over the same stretch, to the last bit."""
+    env = ActivePantographLineEnv(**FAST, actuator="ideal")
+    _, _, info = _episode(env, 2, actions=0.0)
+    met = info["metrics"]
+    start = env.sim.x0
+    ref = LineSimulation(env.line, env.pan_cfg, env.sim_cfg, env.speed_kmh, start_m=start)
+    ref.advance(env.sim.steps_done)
+    m = ref.steps_done
+    F = ref.force(0)
+    ana, _ = contact_metrics(ref.hist.t[:m], ref.hist.x[:m], F, ref.hist.y[:m, 0], np.zeros(0), np.zeros((m, 0)),
+                             tuple(met["section_m"]), env.sim_cfg["filter"])
+    for k in ("mean_N", "std_N", "max_N", "min_N", "loss_pct"):
+        assert met[k] == ana["metrics"][k]
+    assert abs(met["section_m"][1] - met["section_m"][0] - FAST["episode_m"]) < 1.0
+
+
+def test_phase_comes_from_the_line_database():
+    env = ActivePantographLineEnv(**FAST, position_error_m=0.0)
+    obs, info = env.reset(seed=4)
+    masts = env.line.masts_m
+    x = info["x_m"]
+    k = np.searchsorted(masts, x, side="right") - 1
+    ph = 2 * math.pi * (x - masts[k]) / (masts[k + 1] - masts[k])
+    assert obs[7] == pytest.approx(math.sin(ph), abs=1e-6) and obs[8] == pytest.approx(math.cos(ph), abs=1e-6)
+
+
+def test_control_changes_the_force():
+    env = ActivePantographLineEnv(**FAST, actuator="ideal")
+    _, _, passive = _episode(env, 7, actions=0.0)
+    _, _, pushed = _episode(env, 7, actions=0.2)
+    assert pushed["metrics"]["mean_N"] > passive["metrics"]["mean_N"] + 10.0  # 20 N pushed up on the head
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"line": "nope"}, "unknown line config"),
+    ({"line_seeds": (5, 2)}, "line_seeds"),
+    ({"line_seeds": (0, 1_500_000)}, "line_seeds"),
+    ({"line_length_m": 100.0}, "line_length_m"),
+    ({"speed_kmh": -3.0}, "speed_kmh"),
+    ({"actuator": "strong"}, "actuator"),
+    ({"control_hz": 333.0}, "control_hz"),
+    ({"episode_m": 0.0}, "episode_m"),
+    ({"run_in_m": -1.0}, "run_in_m"),
+    ({"target_force_N": float("nan")}, "target_force_N"),
+    ({"position_error_m": -0.5}, "position_error_m"),
+])
+def test_bad_options_one_line(kw, match):
+    args = dict(FAST)
+    args.update(kw)
+    with pytest.raises(ValueError, match=match) as e:
+        ActivePantographLineEnv(**args)
+    assert "\n" not in str(e.value)
+
+
+def test_bad_actions_and_order():
+    env = ActivePantographLineEnv(**FAST)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.array([0.0]))
+    env.reset(seed=0)
+    for bad in (np.array([np.nan]), np.array([0.1, 0.2])):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
