@@ -867,9 +867,8 @@ def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) ->
     """Static elasticity (mm/N: the contact wire's uplift per newton of upward force) along
     each tension section, from the section's own FE model
     (:func:`~cpvt_env.catenary.build_catenary_layout` meshed at ``element_length_m``) and
-    :func:`cpvt_env.elasticity.flexibility` (a sparse factorisation of the section's ``K``
-    and a multi-right-hand-side solve per block of 32 positions: many more right-hand sides
-    at once are several times slower, see below). Positions every ``step_m`` (about; evenly
+    :func:`cpvt_env.elasticity.flexibility` (one sparse factorisation of the section's ``K``,
+    the right-hand sides solved in blocks of 32). Positions every ``step_m`` (about; evenly
     spaced) from the section's second support to its last but one: the first and the last
     span (at the anchors) are skipped.
 

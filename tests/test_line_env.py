@@ -111,3 +111,34 @@ def test_bad_actions_and_order():
     for bad in (np.array([np.nan]), np.array([0.1, 0.2])):
         with pytest.raises(ValueError, match="action"):
             env.step(bad)
+
+
+def test_preview_and_progress_from_the_line_database():
+    """The preview element is the running wire's static elasticity ahead against its span's
+    mean, read from line_elasticity; the progress element goes from 0 to 1 over the episode."""
+    from cpvt_env.line import line_elasticity
+
+    env = ActivePantographLineEnv(**FAST, preview_m=(0.0, 5.0), section_progress=True)
+    obs, info = env.reset(seed=3)
+    assert obs.shape == (12,) and env.observation_space.shape == (12,)
+    assert env.layout.index("preview_0") == 9 and env.layout.index("section_progress") == 11
+    x = info["x_m"]
+    res = line_elasticity(env.line, env.sim_cfg["element_length_m"], step_m=1.0)
+    k = max(i for i, (s, _, m) in enumerate([(None, None, -np.inf)] + list(env.line.overlaps)) if x >= m)
+    prof = res["profiles"][k]
+    px, pe = np.asarray(prof["x_m"]), np.asarray(prof["elasticity_mm_per_N"])
+    masts = env.line.masts_m
+    j = np.searchsorted(masts, x, side="right") - 1
+    in_span = (px >= masts[j]) & (px < masts[j + 1])
+    mean = pe[in_span].mean()
+    assert obs[9] == pytest.approx((np.interp(x, px, pe) - mean) / mean, abs=1e-5)
+    assert -0.5 < obs[10] < 0.5 and obs[11] == 0.0
+    while True:
+        obs, _, te, tr, _ = env.step(np.zeros(1, np.float32))
+        if te or tr:
+            break
+    assert obs[11] == 1.0
+    with pytest.raises(ValueError, match="preview_m"):
+        ActivePantographLineEnv(**FAST, preview_m=(1.0, -2.0))
+    with pytest.raises(ValueError, match="section_progress"):
+        ActivePantographLineEnv(**FAST, section_progress="yes")

@@ -34,7 +34,15 @@ option                        default             meaning
 ``run_in_m``                  200.0               passive run-in before it, m
 ``target_force_N``            120.0               N; assumption: the EN 50318 pantograph's static uplift
 ``position_error_m``          0.0                 m, std of the measured position's offset per episode
+``preview_m``                 ``()``              m ahead: static elasticity there minus its span's mean, / mean
+``section_progress``          ``False``           append the share of the controlled stretch done
 ============================  ==================  ==============================================
+
+The preview reads the line database too: the static elasticity along each
+section's own contact wire (:func:`cpvt_env.line.line_elasticity`, 1 m apart),
+of the section whose wire is the running one at the previewed position (between
+its overlaps' crossing points), against the mean over the span there. It is
+computed once per line (a few seconds for 3 km).
 
 ``reset(options={"line_seed": S, "speed_kmh": V})`` fixes the episode's line and speed.
 Training seeds and test seeds: ``cpvt_env`` keeps 1_000_000..1_999_999 for tests;
@@ -86,7 +94,8 @@ class ActivePantographLineEnv(gym.Env):
 
     def __init__(self, line="realistic", line_seeds=(0, 999_999), line_length_m=3000.0, speed_kmh=(250.0, 325.0),
                  pantograph="en50318", simulation="default", actuator="default", control_hz=200.0,
-                 episode_m=1000.0, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0):
+                 episode_m=1000.0, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0, preview_m=(),
+                 section_progress=False):
         super().__init__()
         try:
             self.line_cfg = load_line(line)
@@ -112,11 +121,20 @@ class ActivePantographLineEnv(gym.Env):
                                                       and math.isfinite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
         self.position_error_m = float(position_error_m)
-        self.layout = ObservationLayout(self.actuator["max_force_N"])
+        if not isinstance(preview_m, (tuple, list)) or not all(
+                not isinstance(d, bool) and isinstance(d, (int, float)) and math.isfinite(d) and 0 <= d <= 100
+                for d in preview_m):
+            raise ValueError(f"preview_m must be a list of distances in [0, 100] m, got {preview_m!r}")
+        self.preview_m = tuple(float(d) for d in preview_m)
+        if not isinstance(section_progress, (bool, np.bool_)):
+            raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
+        self.section_progress = bool(section_progress)
+        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._run_out = run_out_steps(self.sim_cfg["filter"], dt)
         self._lines: dict = {}  # line seed -> Line (a few kept)
+        self._previews: dict = {}  # line seed -> (running-wire positions, elasticity, span means) for the preview
         self.sim = None
 
     # ------------------------------------------------------------------
@@ -160,12 +178,39 @@ class ActivePantographLineEnv(gym.Env):
                                   start_m=x_ctrl - self.run_in_m, actuators=[spec])
         self.sim.advance(int(round(self.run_in_m / (self.sim.speed_ms * self.dt))))
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
+        if self.preview_m:
+            self._preview = self._preview_table(int(line_seed), line)
         self._x_err = float(rng.normal(0.0, self.position_error_m)) if self.position_error_m > 0 else 0.0
         self._start_step = self.sim.steps_done
         self._end_step = self._start_step + int(self.episode_m / (self.sim.speed_ms * self.dt))
         self._done = False
         self._noise, self._noise_pos = np.zeros(0), 0
         return self._obs(), self._info({})
+
+    def _preview_table(self, seed: int, line):
+        """(x (m), elasticity (mm/N), its mean over the span at x) along the running wire of the line."""
+        if seed not in self._previews:
+            from ..line import line_elasticity
+
+            if len(self._previews) >= 8:
+                self._previews.pop(next(iter(self._previews)))
+            res = line_elasticity(line, self.sim_cfg["element_length_m"], step_m=1.0)
+            crossings = [m for (_, _, m) in line.overlaps]
+            xs, es = [], []
+            for k, prof in enumerate(res["profiles"]):
+                x, e = np.asarray(prof["x_m"]), np.asarray(prof["elasticity_mm_per_N"])
+                r0 = crossings[k - 1] if k > 0 else -np.inf
+                r1 = crossings[k] if k < len(crossings) else np.inf
+                keep = (x >= r0) & (x < r1)
+                xs.append(x[keep])
+                es.append(e[keep])
+            x, e = np.concatenate(xs), np.concatenate(es)
+            masts = line.masts_m
+            span = np.clip(np.searchsorted(masts, x, side="right") - 1, 0, len(masts) - 2)
+            means = np.bincount(span, weights=e, minlength=len(masts) - 1) / np.maximum(
+                np.bincount(span, minlength=len(masts) - 1), 1)
+            self._previews[seed] = (x, e, means[span])
+        return self._previews[seed]
 
     def _measured_force(self, lam: float) -> float:
         noise = self.actuator["sensor_noise_N"]
@@ -183,9 +228,16 @@ class ActivePantographLineEnv(gym.Env):
         k = min(max(int(np.searchsorted(masts, x, side="right")) - 1, 0), len(masts) - 2)
         ph = 2 * math.pi * (x - masts[k]) / (masts[k + 1] - masts[k])
         sc = self.layout.scales
-        o = np.array([(self._measured_force(m.contact_force_N) - self.target) / sc[0], m.head_disp_m / sc[1],
-                      m.head_vel_m_s / sc[2], m.frame_disp_m / sc[3], m.frame_vel_m_s / sc[4],
-                      self.sim.actuator_force(0) / sc[5], self.speed_kmh / sc[6], math.sin(ph), math.cos(ph)])
+        o = [(self._measured_force(m.contact_force_N) - self.target) / sc[0], m.head_disp_m / sc[1],
+             m.head_vel_m_s / sc[2], m.frame_disp_m / sc[3], m.frame_vel_m_s / sc[4],
+             self.sim.actuator_force(0) / sc[5], self.speed_kmh / sc[6], math.sin(ph), math.cos(ph)]
+        if self.preview_m:
+            px, pe, pm = self._preview
+            for d in self.preview_m:
+                o.append((np.interp(x + d, px, pe) - np.interp(x + d, px, pm)) / np.interp(x + d, px, pm))
+        if self.section_progress:
+            o.append(min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)))
+        o = np.array(o)
         return np.clip(np.nan_to_num(o), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def _info(self, terms: dict) -> dict:
