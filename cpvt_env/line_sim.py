@@ -33,15 +33,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .analysis import contact_metrics
-from .catenary import _pin, build_catenary_layout
+from .catenary import build_catenary_layout
 from .errors import InputError, SimulationError
-from .kernel import (BW, C_DONE, C_HOFF, C_NSTEPS, F_SPEED, F_T, F_X0, I_STATUS, STATUS_NOCONV, STATUS_NONFINITE,
+from .kernel import (BW, C_DONE, C_HOFF, C_NSTEPS, F_SPEED, F_T, F_X0, I_STATUS,
                      Actuators, Histories, KernelData, KernelState, advance_runs, check_run, new_run_list)
 from .pantograph import build_pantograph
-from .system import CoupledSystem, PantographTrain
+from .system import CoupledSystem, PantographTrain, static_active_set
 
 JOIN_MARGIN_M = 1.0  # m: a section joins this far before a pantograph can reach it, leaves this far after
 WINDOW_STEP_SPANS = 4  # windowed mode: the simulated spans move on by this many spans at a time
@@ -93,7 +92,7 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     recomputed on the cut structure elsewhere."""
     import scipy.linalg as sla
 
-    from .system import LOCAL_PATCH_MARGIN, _ldl, _row_aligned
+    from .system import LOCAL_PATCH_MARGIN, _ldl, band_block
 
     st, D = sysk.structure, sysk.data
     n_s, n_node = st.n_dof, st.n_node
@@ -103,9 +102,7 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     b = int(st.line_dofs[nB + 1, 0]) if nB + 1 < n_node else n_s
     n = b - a
     bwk = D.Lrow.shape[0] - 1
-    sub = sysk.Ab[:, a:b].copy()
-    for d in range(1, bwk + 1):
-        sub[d, n - d:] = 0.0
+    sub = band_block(sysk.Ab, a, b)
     L = _ldl(sla.cholesky_banded(sub, lower=True))
     band = {}
     for name in ("MU", "KU"):
@@ -175,9 +172,10 @@ def _patch_columns(sub: np.ndarray, fixed: np.ndarray, cols: list, margin: int) 
     a patch ``margin`` DOFs either side of its entries; pinned ``fixed`` DOFs zeroed."""
     import scipy.linalg as sla
 
+    from .system import band_block, patch_bounds, solve_columns
+
     n = sub.shape[1]
-    fixed_set = set(int(f) for f in fixed)
-    out = []
+    fixed = np.asarray(sorted(int(f) for f in fixed), dtype=np.int64)
     order = sorted(range(len(cols)), key=lambda i: cols[i][4])
     groups, cur = [], []
     for i in order:  # columns close together share a patch
@@ -189,23 +187,13 @@ def _patch_columns(sub: np.ndarray, fixed: np.ndarray, cols: list, margin: int) 
         groups.append(cur)
     res = [None] * len(cols)
     for g in groups:
-        dofs = [d for i in g for d, _ in cols[i][3]]
-        a = max(min(dofs) - margin, 0)
-        b = min(max(dofs) + margin + 1, n)
-        p = sub[:, a:b].copy()
-        for d in range(1, p.shape[0]):
-            p[d, b - a - d:] = 0.0
-        Lp = sla.cholesky_banded(p, lower=True)
-        R = np.zeros((b - a, len(g)))
-        for c, i in enumerate(g):
-            for d, v in cols[i][3]:
-                if d not in fixed_set:
-                    R[d - a, c] += v
-        Z = sla.cho_solve_banded((Lp, True), R)
+        rhs = [cols[i][3] for i in g]
+        a, b = patch_bounds(rhs, margin, n)
+        Z = solve_columns(sla.cholesky_banded(band_block(sub, a, b), lower=True), a, rhs, fixed)
         for c, i in enumerate(g):
             z = np.zeros(n)
             z[a:b] = Z[:, c]
-            z[list(fixed_set)] = 0.0
+            z[fixed] = 0.0
             res[i] = z
     return res
 
@@ -335,10 +323,9 @@ class LineSimulation:
         self.hist = Histories(t=np.zeros(m), x=np.zeros(m), lam=np.zeros((m, n_c)), y=np.zeros((m, p)),
                               w=np.zeros((m, n_c)), rec=np.zeros((m, 0)), slack=np.zeros(m, np.int64),
                               iters=np.zeros(m, np.int64))
-        z = np.zeros(0, np.int64)
-        from .kernel import Links
-        self.links = Links(src=z, dst=z.copy(), src_dof=np.zeros((0, 2), np.int64), src_w=np.zeros((0, 2)),
-                           dst_dof=z.copy(), k=np.zeros(0), c=np.zeros(0), feedback=z.copy())
+        from .simulation import _no_links
+
+        self.links = _no_links()
         self.actuators = self._actuators(actuators, m)
         self.active: list[int] = self._active_at(self.x0)
         self.windows = self._windows_at(self.x0, self.active)
@@ -580,34 +567,9 @@ class LineSimulation:
         b_at = np.concatenate([bar_pos[k] + np.arange(len(pcs[k].bars)) for k in touched])
         f0 = np.concatenate([np.zeros(n_loc), S.fconst])
         kc = self.sim_cfg["contact_stiffness_N_per_m"]
-        on = np.ones(len(geo), bool)
-        slack = np.zeros(len(b_lo), bool)
-        for _ in range(100):
-            r2, c2, v2 = [], [], []
-            f = f0.copy()
-            for g, (_, _, gi, gv, zs) in enumerate(geo):
-                if on[g]:
-                    r2.append(np.repeat(gi, len(gi))); c2.append(np.tile(gi, len(gi)))
-                    v2.append(kc * np.outer(gv, gv).ravel())
-                    f[gi] += kc * zs * gv
-            for j in np.nonzero(slack)[0]:  # a slack bar's true force: its stiffness change on g = e_up - e_lo
-                gi, gv = np.array([b_up[j], b_lo[j]]), np.array([1.0, -1.0])
-                r2.append(np.repeat(gi, 2)); c2.append(np.tile(gi, 2)); v2.append(b_dk[j] * np.outer(gv, gv).ravel())
-                f[b_lo[j]] += b_dk[j] * b_d0[j]
-                f[b_up[j]] -= b_dk[j] * b_d0[j]
-            Kt = K0 + (sp.csr_matrix((np.concatenate(v2), (np.concatenate(r2), np.concatenate(c2))), shape=(N, N))
-                       if r2 else 0)
-            Kt = _pin(Kt, fixed)
-            f[fixed] = 0.0
-            u = spla.spsolve(Kt.tocsc(), f)
-            pen = np.array([gv @ u[gi] - zs for (_, _, gi, gv, zs) in geo])
-            eps = b_d0 + u[b_up] - u[b_lo]
-            new_on, new_slack = pen > 0.0, eps < 0.0
-            if np.array_equal(new_on, on) and np.array_equal(new_slack, slack):
-                break
-            on, slack = new_on, new_slack
-        else:
-            raise SimulationError(f"static equilibrium at x = {x0} m: contact/dropper iteration did not converge")
+        u, pen, on, eps, slack = static_active_set(
+            K0, f0, fixed, [(gi, gv, zs) for (_, _, gi, gv, zs) in geo], np.full(len(geo), kc),
+            np.ones(len(geo)), (b_lo, b_up, b_d0, b_dk), x0)
         for k in touched:
             nk = pcs[k].n
             S.u[self.offs[k]:self.offs[k] + nk] = u[loc[k]:loc[k] + nk]
@@ -677,7 +639,7 @@ class LineSimulation:
 
     # ------------------------------------------------------------------ running
     def _actuators(self, specs, m: int) -> Actuators:
-        from .simulation import ActuatorSpec
+        from .simulation import ActuatorSpec, build_actuators
 
         specs = list(specs)
         for q, sp_ in enumerate(specs):
@@ -689,13 +651,7 @@ class LineSimulation:
                 raise InputError(f"actuators[{q}].dof must be in 0..{self.body.n_dof - 1}, got {sp_.dof}")
             if int(sp_.delay_steps) < 0 or not (math.isfinite(sp_.lag_s) and sp_.lag_s >= 0):
                 raise InputError(f"actuators[{q}]: delay_steps and lag_s must be non-negative")
-        n_a = len(specs)
-        nd = np.array([int(sp_.delay_steps) for sp_ in specs], np.int64)
-        lag_a = np.array([1.0 - math.exp(-self.dt / sp_.lag_s) if sp_.lag_s > 0 else 1.0 for sp_ in specs])
-        return Actuators(sys=np.zeros(n_a, np.int64), dof=np.array([int(sp_.dof) for sp_ in specs], np.int64),
-                         nd=nd, buf=np.zeros((n_a, max(int(nd.max()) if n_a else 1, 1))),
-                         pos=np.zeros(n_a, np.int64), lag_a=lag_a, cmd=np.zeros(n_a), f=np.zeros(n_a),
-                         hist=np.zeros((m, n_a)))
+        return build_actuators(specs, m, self.dt)
 
     @property
     def t(self) -> float:
@@ -813,14 +769,9 @@ class LineSimulation:
         return self.result()
 
     def _raise_failure(self) -> None:
-        status = int(self.S.ist[I_STATUS])
-        x = self.x0 + self.speed_ms * self.S.fs[F_T]
-        where = f"at t = {self.S.fs[F_T]:.4f} s (step {self.steps_done}, x = {x:.2f} m)"
-        if status == STATUS_NONFINITE:
-            raise SimulationError(f"numerical blow-up {where}: non-finite or > 5 m displacement")
-        if status == STATUS_NOCONV:
-            raise SimulationError(f"contact/dropper active-set iteration did not converge {where}")
-        raise SimulationError(f"line run stopped {where} (status {status})")
+        from .simulation import run_failure
+
+        raise run_failure(int(self.S.ist[I_STATUS]), self.t, self.steps_done, self.x0 + self.speed_ms * self.t)
 
     # ------------------------------------------------------------------ analysis
     def force(self, i: int) -> np.ndarray:

@@ -213,7 +213,7 @@ class Stepper:
         self._h = dict(zip(HISTORY_KEYS, self.hists[-1]))
         self.data = [s.data for s in self.systems]
         self.links = links if links is not None else _no_links()
-        self.actuators = _actuators(self.systems, actuators, m)
+        self.actuators = build_actuators(actuators, m, self.systems[-1].dt, len(self.systems))
         self.steps_done = 0
         self.wall_s = 0.0
         self._run = None  # the typed list the compiled driver takes, built on first use
@@ -298,12 +298,7 @@ class Stepper:
         for st in self.states:
             status = int(st.ist[I_STATUS])
             if status != 0:
-                where = f"at t = {self.t:.4f} s (step {self.steps_done}, x = {self.x0 + self.speed_ms * self.t:.2f} m)"
-                if status == STATUS_NONFINITE:
-                    raise SimulationError(f"numerical blow-up {where}: non-finite or > 5 m displacement")
-                if status == STATUS_NOCONV:
-                    raise SimulationError(f"contact/dropper active-set iteration did not converge {where}")
-                raise SimulationError(f"a contact left the structure {where}")
+                raise run_failure(status, self.t, self.steps_done, self.x0 + self.speed_ms * self.t)
 
     def run_all(self, progress: bool = False, desc: str = "") -> None:
         """Integrate to ``total_steps`` (progress bar after 2 s when asked)."""
@@ -384,14 +379,26 @@ class Stepper:
         self.wall_s = 0.0
 
 
+def run_failure(status: int, t: float, step: int, x: float) -> SimulationError:
+    """The error of a run whose kernel ``status`` is set (see :mod:`cpvt_env.kernel`), at time
+    ``t`` (s), history step ``step`` and reference position ``x`` (m)."""
+    where = f"at t = {t:.4f} s (step {step}, x = {x:.2f} m)"
+    if status == STATUS_NONFINITE:
+        return SimulationError(f"numerical blow-up {where}: non-finite or > 5 m displacement")
+    if status == STATUS_NOCONV:
+        return SimulationError(f"contact/dropper active-set iteration did not converge {where}")
+    return SimulationError(f"a contact left the structure {where}")
+
+
 def _no_links() -> Links:
     z = np.zeros(0, np.int64)
     return Links(src=z, dst=z.copy(), src_dof=np.zeros((0, 2), np.int64), src_w=np.zeros((0, 2)),
                  dst_dof=z.copy(), k=np.zeros(0), c=np.zeros(0), feedback=z.copy())
 
 
-def _actuators(systems, specs, m: int) -> Actuators:
-    n_sys, dt = len(systems), systems[-1].dt
+def build_actuators(specs, m: int, dt: float, n_sys: int = 1) -> Actuators:
+    """The kernel's :class:`~cpvt_env.kernel.Actuators` of ``specs`` (:class:`ActuatorSpec`) for a
+    run of ``n_sys`` subsystems, time step ``dt`` (s), with ``m`` history rows."""
     n_a = len(specs)
     subs = np.array([s.subsystem % n_sys if -n_sys <= s.subsystem < n_sys else s.subsystem for s in specs], np.int64)
     nd = np.array([int(s.delay_steps) for s in specs], np.int64)

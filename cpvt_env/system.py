@@ -105,7 +105,6 @@ class CoupledSystem:
         n_node = st.n_node
         ld, bd = st.line_dofs, st.bar_dofs
         n_drop = len(bd)
-        fixed = set(int(d) for d in st.fixed_dofs)
         # (dof the column's extent is measured from, dof its window is centred on, rhs description);
         # both columns of a node share the window centred on its w DOF
         centres = []
@@ -117,7 +116,7 @@ class CoupledSystem:
             lo, up = int(bd[j, 0]), int(bd[j, 1])
             centres.append((lo, lo, [(up, 1.0), (lo, -1.0)]))
         batch = 256
-        fixed_arr = np.array(sorted(fixed), dtype=np.int64)
+        fixed_arr = np.array(sorted(set(int(d) for d in st.fixed_dofs)), dtype=np.int64)
         if n <= 2 * LOCAL_PATCH_MARGIN + 1:  # a patch would be the whole structure anyway
             Ab = None
 
@@ -125,25 +124,11 @@ class CoupledSystem:
             """Columns ``b0 .. b0 + batch`` of the inverse on rows ``a .. a + len(Z)``:
             ``(chunk, Z, a)``, pinned DOFs zeroed."""
             chunk = centres[b0:b0 + batch]
-            dofs = [dof for _, _, entries in chunk for dof, _ in entries]
+            rhs = [entries for _, _, entries in chunk]
             if Ab is None:
-                a, b, L = 0, n, Lb
-            else:
-                a = max(min(dofs) - LOCAL_PATCH_MARGIN, 0)
-                b = min(max(dofs) + LOCAL_PATCH_MARGIN + 1, n)
-                sub = Ab[:, a:b].copy()
-                for d in range(1, sub.shape[0]):
-                    sub[d, b - a - d:] = 0.0  # couplings that leave the patch
-                L = sla.cholesky_banded(sub, lower=True)
-            R = np.zeros((b - a, len(chunk)))
-            for c, (_, _, entries) in enumerate(chunk):
-                for dof, val in entries:
-                    if dof not in fixed:
-                        R[dof - a, c] += val
-            Z = sla.cho_solve_banded((L, True), R)
-            pinned = fixed_arr[(fixed_arr >= a) & (fixed_arr < b)] - a
-            Z[pinned, :] = 0.0
-            return chunk, Z, a
+                return chunk, solve_columns(Lb, 0, rhs, fixed_arr), 0
+            a, b = patch_bounds(rhs, LOCAL_PATCH_MARGIN, n)
+            return chunk, solve_columns(sla.cholesky_banded(band_block(Ab, a, b), lower=True), a, rhs, fixed_arr), a
 
         half = 0
         if Ab is None:
@@ -274,38 +259,51 @@ class CoupledSystem:
         delta0 = st.dropper_tension0 / st.dropper_k_tension if len(lo) else np.zeros(0)
         K0 = sp.block_diag([st.K, sp.csr_matrix(bd.K)]).tocsr()
         f0 = np.concatenate([np.zeros(n), fconst])
-        contact, slack = np.ones(self.n_contacts, bool), np.zeros(len(lo), bool)
-        for _ in range(100):
-            rows, cols, vals = [], [], []
-            f = f0.copy()
-            for c, (g_idx, g_val, zs) in enumerate(geo):
-                if contact[c]:  # contact force -k (g g^T u - zs g), whatever the sign
-                    for i, gi in zip(g_idx, g_val):
-                        for j, gj in zip(g_idx, g_val):
-                            rows.append(i); cols.append(j); vals.append(c_k[c] * gi * gj)
-                    f[g_idx] += c_k[c] * zs * g_val
-            for j in np.nonzero(slack)[0]:
-                # correction force dk (delta0 + g.u) (e_lo - e_up), g = e_up - e_lo:
-                # moves to the left as +dk g g^T u, leaves dk delta0 (e_lo - e_up) on the right
-                for a_, sa in ((up[j], 1.0), (lo[j], -1.0)):
-                    for b_, sb in ((up[j], 1.0), (lo[j], -1.0)):
-                        rows.append(a_); cols.append(b_); vals.append(dk[j] * sa * sb)
-                f[lo[j]] += dk[j] * delta0[j]
-                f[up[j]] -= dk[j] * delta0[j]
-            Kt = _pin(K0 + sp.csr_matrix((vals, (rows, cols)), shape=K0.shape), st.fixed_dofs)
-            f[st.fixed_dofs] = 0.0
-            u = spla.spsolve(Kt.tocsc(), f)
-            pen = np.array([c_sign[c] * (g_val @ u[g_idx] - zs) for c, (g_idx, g_val, zs) in enumerate(geo)])
-            eps = delta0 + u[up] - u[lo]
-            new_contact, new_slack = pen > 0.0, eps < 0.0
-            if np.array_equal(new_contact, contact) and np.array_equal(new_slack, slack):
-                break
-            contact, slack = new_contact, new_slack
-        else:
-            raise SimulationError(f"static equilibrium at x = {x0} m: active-set iteration did not converge")
+        u, pen, contact, eps, slack = static_active_set(K0, f0, st.fixed_dofs, geo, c_k, c_sign,
+                                                        (lo, up, delta0, dk), x0)
         lam = np.where(contact, c_k * pen, 0.0)
         corr = np.where(slack, dk * eps, 0.0)
         return u, lam, slack, corr
+
+
+def static_active_set(K0, f0, fixed, geo, k, sign, bars, x0: float):
+    """Static solution of ``K0 u = f0`` (``fixed`` DOFs held at zero) with unilateral penalty
+    contacts and tension-only bars, by iterating their active sets until they settle.
+
+    ``geo``: per contact ``(dofs, g, zs)``, its penetration ``sign * (g . u - zs)`` and
+    stiffness ``k`` (arrays over the contacts); ``bars``: ``(lo, up, delta0, dk)`` arrays,
+    a bar's elongation ``delta0 + u[up] - u[lo]`` and ``dk`` = compression minus tension
+    stiffness, its change when slack. Returns ``(u, penetration, contact on, elongation,
+    slack)``; ``x0`` (m) names the position in the error."""
+    lo, up, delta0, dk = bars
+    contact, slack = np.ones(len(geo), bool), np.zeros(len(lo), bool)
+    for _ in range(100):
+        rows, cols, vals = [], [], []
+        f = f0.copy()
+        for c, (g_idx, g_val, zs) in enumerate(geo):
+            if contact[c]:  # contact force -k (g g^T u - zs g), whatever the sign
+                for i, gi in zip(g_idx, g_val):
+                    for j, gj in zip(g_idx, g_val):
+                        rows.append(i); cols.append(j); vals.append(k[c] * gi * gj)
+                f[g_idx] += k[c] * zs * g_val
+        for j in np.nonzero(slack)[0]:
+            # correction force dk (delta0 + g.u) (e_lo - e_up), g = e_up - e_lo:
+            # moves to the left as +dk g g^T u, leaves dk delta0 (e_lo - e_up) on the right
+            for a_, sa in ((up[j], 1.0), (lo[j], -1.0)):
+                for b_, sb in ((up[j], 1.0), (lo[j], -1.0)):
+                    rows.append(a_); cols.append(b_); vals.append(dk[j] * sa * sb)
+            f[lo[j]] += dk[j] * delta0[j]
+            f[up[j]] -= dk[j] * delta0[j]
+        Kt = _pin(K0 + sp.csr_matrix((vals, (rows, cols)), shape=K0.shape), fixed)
+        f[fixed] = 0.0
+        u = spla.spsolve(Kt.tocsc(), f)
+        pen = np.array([sign[c] * (g_val @ u[g_idx] - zs) for c, (g_idx, g_val, zs) in enumerate(geo)])
+        eps = delta0 + u[up] - u[lo]
+        new_contact, new_slack = pen > 0.0, eps < 0.0
+        if np.array_equal(new_contact, contact) and np.array_equal(new_slack, slack):
+            return u, pen, contact, eps, slack
+        contact, slack = new_contact, new_slack
+    raise SimulationError(f"static equilibrium at x = {x0} m: active-set iteration did not converge")
 
 
 class PantographTrain:
@@ -373,6 +371,37 @@ class System(CoupledSystem):
 
 
 MIN_SEGMENT_ROWS = 32  # band-5 stretches shorter than this join their band-7 neighbours (fewer switches)
+
+
+def band_block(Ab: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Rows and columns ``a .. b-1`` of a banded matrix in lower storage (couplings that
+    leave the block dropped: the DOFs outside held at zero)."""
+    sub = Ab[:, a:b].copy()
+    for d in range(1, sub.shape[0]):
+        sub[d, b - a - d:] = 0.0
+    return sub
+
+
+def patch_bounds(rhs: list, margin: int, n: int) -> tuple[int, int]:
+    """Rows ``[a, b)`` of a patch ``margin`` DOFs either side of the right-hand sides' entries."""
+    dofs = [dof for entries in rhs for dof, _ in entries]
+    return max(min(dofs) - margin, 0), min(max(dofs) + margin + 1, n)
+
+
+def solve_columns(L: np.ndarray, a: int, rhs: list, fixed: np.ndarray) -> np.ndarray:
+    """Solutions (rows ``a .. a + n_L``, one column per right-hand side) with the banded Cholesky
+    factor ``L`` of the block starting at row ``a``; ``rhs``: per column its ``(dof, value)``
+    entries (global DOFs). Pinned ``fixed`` DOFs (sorted array) get no load and are zeroed."""
+    m = L.shape[1]
+    fixed_set = set(int(f) for f in fixed)
+    R = np.zeros((m, len(rhs)))
+    for c, entries in enumerate(rhs):
+        for dof, val in entries:
+            if dof not in fixed_set:
+                R[dof - a, c] += val
+    Z = sla.cho_solve_banded((L, True), R)
+    Z[fixed[(fixed >= a) & (fixed < a + m)] - a, :] = 0.0
+    return Z
 
 
 def _extent(z: np.ndarray, a: int, centre: int) -> int:

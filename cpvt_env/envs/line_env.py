@@ -62,7 +62,7 @@ from ..errors import CpvtError, SimulationError
 from ..line import generate_line, load_line
 from ..line_sim import LineSimulation
 from ..simulation import ActuatorSpec, resolve_configs
-from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, run_out_steps
+from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
 from .observation import ObservationLayout
 
 RESET_OPTIONS = frozenset({"line_seed", "speed_kmh"})
@@ -212,14 +212,7 @@ class ActivePantographLineEnv(gym.Env):
             self._previews[seed] = (x, e, means[span])
         return self._previews[seed]
 
-    def _measured_force(self, lam: float) -> float:
-        noise = self.actuator["sensor_noise_N"]
-        if noise <= 0:
-            return lam
-        if self._noise_pos >= len(self._noise):
-            self._noise, self._noise_pos = self.np_random.normal(0.0, noise, 1024), 0
-        self._noise_pos += 1
-        return lam + float(self._noise[self._noise_pos - 1])
+    _measured_force = ActivePantographEnv._measured_force  # the same sensor noise, drawn in blocks from np_random
 
     def _obs(self) -> np.ndarray:
         m = self.sim.measurements(0)
