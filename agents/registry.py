@@ -13,13 +13,30 @@ from .sb3 import SB3Controller
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
 
 
-def make_controller(name: str, trust_pickle: bool = False):
+LINE_ENV = "cpvt_env/ActivePantographLine-v0"
+
+
+def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = None):
     """A controller by name, or the trained model at a path (``.zip``, ``.policy.pt`` or the
-    stem): its safe form is loaded; an SB3 zip or pickle only with ``trust_pickle=True``."""
+    stem): its safe form is loaded; an SB3 zip or pickle only with ``trust_pickle=True``.
+
+    ``env_id`` picks the variant a name means on that env: on the line env
+    (``cpvt_env/ActivePantographLine-v0``) ``feedforward`` is the ILC table indexed by the line
+    database (:class:`~cpvt_agents.line_feedforward.LineFeedforwardController`), fitted on
+    training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span."""
     if name == "passive":
         return PassiveController()
     if name == "pid":
         return PIDController()
+    on_line = env_id == LINE_ENV
+    if name in ("feedforward", "feedforward+pid", "feedforward-adaptive") and on_line:
+        from .line_feedforward import AdaptiveLineFeedforward, LineFeedforwardController
+
+        return {"feedforward": LineFeedforwardController, "feedforward+pid": lambda: LineFeedforwardController(kp=0.1),
+                "feedforward-adaptive": AdaptiveLineFeedforward}[name]()
+    if name == "feedforward-adaptive":
+        raise ValueError("feedforward-adaptive runs on the line env only (cpvt_env/ActivePantographLine-v0): "
+                         "it learns from span to span of a generated line")
     if name == "feedforward":
         return FeedforwardController()
     if name == "feedforward+pid":
@@ -42,7 +59,8 @@ def make_controller(name: str, trust_pickle: bool = False):
     if name.endswith((".zip", ".pt")) or "/" in name:
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
-    raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, pretrained, "
+    raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
+                     "pretrained, "
                      "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 

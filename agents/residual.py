@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .feedforward import FeedforwardSchedule
+from .line_schedule import LineFeedforwardSchedule, load_schedule
 
 
 def with_feedforward(obs: np.ndarray, u_ff: float) -> np.ndarray:
@@ -45,14 +45,9 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         super().__init__(env)
         if not (math.isfinite(scale) and 0 < scale <= 2):
             raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
-        self.schedule = FeedforwardSchedule.load(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
+        self.schedule = load_schedule(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
         self.scale = float(scale)
-        u = env.unwrapped
-        span_m = u.cat_cfg["spans"]["length_m"]
-        if self.schedule.max_force != u.actuator["max_force_N"] or self.schedule.span_m != span_m:
-            raise ValueError(f"feedforward schedule fitted for max_force_N {self.schedule.max_force:g} and spans of "
-                             f"{self.schedule.span_m:g} m; this env has {u.actuator['max_force_N']:g} N and "
-                             f"{span_m:g} m")
+        _check_schedule(self.schedule, env)
         lo, hi = env.observation_space.low, env.observation_space.high
         self.observation_space = spaces.Box(np.append(lo, -1.0).astype(np.float32),
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)
@@ -81,7 +76,15 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 
 def _check_schedule(schedule, env) -> None:
+    """The schedule was fitted for this env: its actuator limit, and its spans (catenary env) or
+    its observation layout (a line schedule reads ``span_length``)."""
     u = env.unwrapped
+    if isinstance(schedule, LineFeedforwardSchedule):
+        if schedule.max_force != u.actuator["max_force_N"]:
+            raise ValueError(f"line feedforward schedule fitted for max_force_N {schedule.max_force:g}; this env "
+                             f"has {u.actuator['max_force_N']:g} N")
+        schedule.fit(env)  # checks the layout; the command saturates at this env's limit
+        return
     span_m = u.cat_cfg["spans"]["length_m"]
     if schedule.max_force != u.actuator["max_force_N"] or schedule.span_m != span_m:
         raise ValueError(f"feedforward schedule fitted for max_force_N {schedule.max_force:g} and spans of "
@@ -104,7 +107,7 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
     def __init__(self, venv, schedule, scale: float = 0.3):
         if not (math.isfinite(scale) and 0 < scale <= 2):
             raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
-        self.schedule = FeedforwardSchedule.load(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
+        self.schedule = load_schedule(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
         self.scale = float(scale)
         for env in venv.get_attr("unwrapped"):
             _check_schedule(self.schedule, env)

@@ -66,12 +66,12 @@ class SB3Controller(Controller):
                 raise InputError(f"{cfg_path}: not a training config (a mapping)")
             self.env_kwargs = dict(cfg.get("env_kwargs") or {})
             if cfg.get("residual"):
-                from .feedforward import FeedforwardSchedule
+                from .line_schedule import load_schedule
 
                 sched = run_dir / "feedforward_schedule.npz"
                 if not sched.is_file():
                     raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
-                self.schedule, self.scale = FeedforwardSchedule.load(sched), float(cfg["residual"]["scale"])
+                self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
 
     def _load_pickled(self, stem: Path) -> None:
         """The SB3 zip and the ``vecnormalize.pkl`` beside it (trusted: this unpickles)."""
@@ -130,8 +130,12 @@ class SB3Controller(Controller):
         return a
 
     def fit(self, env, seed: int = 0):
-        """Nothing to fit; records the env's actuator force limit (see :meth:`predict`)."""
+        """Nothing to fit; records the env's actuator force limit (see :meth:`predict`) and checks
+        that a line schedule's observation layout is this env's."""
         self._env_max = float(env.unwrapped.actuator["max_force_N"])
+        if self.schedule is not None and hasattr(self.schedule, "span_index"):
+            self.schedule.fit(env)
+            self.schedule._env_max = self.schedule.max_force  # the residual arithmetic works in its units
         return self
 
 

@@ -37,8 +37,8 @@ def _register_envs() -> None:
     # the namespaced ids; "cpvt_env:cpvt_env/ActivePantograph-v0" imports the package first
     # (subprocesses). The bare ids (root namespace) still work, with a DeprecationWarning, for one version.
     for name, cls, vec in (
-            ("ActivePantograph-v0", "ActivePantographEnv", "cpvt_env.envs:make_vector_env"),
-            ("ActivePantographCPVT-v0", "ActivePantographCPVTEnv", "cpvt_env.envs:make_vector_env_cpvt")):
+            ("ActivePantograph-v0", "make_active_pantograph", "cpvt_env.envs:make_vector_env"),
+            ("ActivePantographCPVT-v0", "make_active_pantograph_cpvt", "cpvt_env.envs:make_vector_env_cpvt")):
         if f"cpvt_env/{name}" not in registry:
             register(id=f"cpvt_env/{name}", entry_point=f"cpvt_env.envs:{cls}", vector_entry_point=vec)
         if name not in registry:

@@ -21,7 +21,7 @@ def _suite(tmp_path, **case):
     return str(p)
 
 
-@pytest.mark.parametrize("name", ["ideal", "robustness", "trailing"])
+@pytest.mark.parametrize("name", ["ideal", "realistic", "robustness", "trailing"])
 def test_shipped_suites_load(name):
     s = load_suite(name)
     assert s["name"] == name and s["cases"]
@@ -34,7 +34,7 @@ def test_bad_suites_are_one_line_errors(tmp_path, capsys):
         load_suite(_suite(tmp_path, track_classes=[1, 2]))
     assert main(["benchmark", "--controller", "pid", "--suite", "nope", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "unknown benchmark suite 'nope' (available: ideal, robustness, trailing)" in err and err.count("\n") == 1
+    assert "unknown benchmark suite 'nope' (available: ideal, realistic, robustness, trailing)" in err and err.count("\n") == 1
 
 
 def test_training_on_a_test_seed_is_refused(tmp_path, capsys):
@@ -83,3 +83,37 @@ def test_cli_benchmark_writes_report(tmp_path, capsys):
     assert card["controller"] == "pid" and len(card["cases"]) == 1
     assert {p.name for p in out.iterdir()} >= {"scorecard.json", "scorecard.csv", "report.md",
                                                "reduction_vs_speed.png", "force_trace.png"}
+
+
+LINE_SHORT = dict(line="realistic", line_length_m=2000.0, episode_m=150.0, run_in_m=50.0)
+
+
+def test_line_suite_rows_per_line_and_cache(tmp_path):
+    """On the line env the seeds are line seeds: one row per line, each on that line (its
+    passive run keyed by the line config's content and the line seed), the report shading the
+    overlaps; the passive controller scores exactly 0 against the cached passive runs."""
+    suite = _suite(tmp_path, env="cpvt_env/ActivePantographLine-v0", speeds_kmh=[300], env_kwargs=LINE_SHORT,
+                   episodes=2)
+    cache = tmp_path / "cache"
+    card, traces = benchmark("pid", suite, cache_dir=str(cache))
+    rows = card["cases"]
+    assert [r["line_seed"] for r in rows] == [TEST_SEEDS.start, TEST_SEEDS.start + 1]
+    assert all(r["line"] == "realistic" and r["episodes"] == 1 for r in rows)
+    assert rows[0]["passive_std_N"] != rows[1]["passive_std_N"]  # two different lines
+    assert len(list(cache.glob("*.json"))) == 2
+    assert card["summary"]["by_speed"]["300"]["rows"] == 2
+    assert traces[0]["line_seed"] == TEST_SEEDS.start and "overlaps_m" in traces[0]
+    card0, _ = benchmark("passive", suite, cache_dir=str(cache))
+    assert [r["std_reduction_pct"] for r in card0["cases"]] == [0.0, 0.0]
+    k1 = passive_key("cpvt_env/ActivePantographLine-v0", LINE_SHORT, 300.0, None, 5)
+    k2 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, span_length=True, position_error_m=1.0),
+                     300.0, None, 5)
+    k3 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, line="re330_nominal"), 300.0, None, 5)
+    k4 = passive_key("cpvt_env/ActivePantographLine-v0", LINE_SHORT, 300.0, None, 6)
+    assert k1 == k2 and len({k1, k3, k4}) == 3
+    out = tmp_path / "bm"
+    from cpvt_train.benchmark import write_card
+
+    names = {p.name for p in write_card(card, traces, out)}
+    assert {"scorecard.json", "report.md", "force_trace.png"} <= names
+    assert "| 300 | - | 1000000 |" in (out / "report.md").read_text()

@@ -142,3 +142,100 @@ def test_preview_and_progress_from_the_line_database():
         ActivePantographLineEnv(**FAST, preview_m=(1.0, -2.0))
     with pytest.raises(ValueError, match="section_progress"):
         ActivePantographLineEnv(**FAST, section_progress="yes")
+
+
+def test_span_length_from_the_line_database():
+    env = ActivePantographLineEnv(**dict(FAST, line="realistic", line_length_m=2000.0), span_length=True)
+    obs, info = env.reset(seed=2)
+    assert obs.shape == (10,) and env.layout.index("span_length") == 9
+    masts = env.line.masts_m
+    seen = set()
+    for _ in range(200):
+        x = info["x_m"]
+        k = np.searchsorted(masts, x, side="right") - 1
+        assert env.layout.decode(obs, "span_length") == pytest.approx(masts[k + 1] - masts[k], rel=1e-6)
+        seen.add(round(float(masts[k + 1] - masts[k]), 3))
+        obs, _, te, tr, info = env.step(np.zeros(1, np.float32))
+        if te or tr:
+            break
+    assert len(seen) >= 2  # the element follows the spans as they change
+
+
+def test_odometry_error_grows_between_balises_and_resets_there():
+    """Measured = true + e_j + s_j (x - b_j) after balise b_j, with e_j, s_j drawn per balise:
+    linear in x between balises (slope s_j), a jump at each balise; exact when both are 0."""
+    env = ActivePantographLineEnv(**FAST, odometry_error_pct=1.0, position_error_m=0.1, balise_spacing_m=50.0)
+    env.reset(seed=1)
+    b0 = env._balise_x
+    xs = b0 + np.linspace(0.0, 149.0, 300)
+    err = np.array([env.measured_position(x) - x for x in xs])
+    for j in range(3):
+        sel = (xs >= b0 + 50 * j) & (xs < b0 + 50 * (j + 1))
+        slope, icpt = np.polyfit(xs[sel] - (b0 + 50 * j), err[sel], 1)
+        assert np.allclose(err[sel], icpt + slope * (xs[sel] - (b0 + 50 * j)), atol=1e-9)
+        assert 1e-5 < abs(slope) < 0.05 and abs(icpt) < 0.6
+    jumps = np.abs(np.diff(err))
+    assert np.sum(jumps > 5 * np.median(jumps)) == 2  # one jump at each of the two balises passed
+    env.reset(seed=1)
+    again = np.array([env.measured_position(x) - x for x in xs])
+    assert np.array_equal(err, again)  # the same draws for the same episode seed
+    exact = ActivePantographLineEnv(**FAST)
+    exact.reset(seed=1)
+    assert all(exact.measured_position(x) == x for x in xs)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"odometry_error_pct": -1.0}, "odometry_error_pct"),
+    ({"odometry_error_pct": 50.0}, "odometry_error_pct"),
+    ({"balise_spacing_m": 0.0}, "balise_spacing_m"),
+    ({"span_length": "yes"}, "span_length"),
+])
+def test_bad_position_options_one_line(kw, match):
+    with pytest.raises(ValueError, match=match) as e:
+        ActivePantographLineEnv(**dict(FAST, **kw))
+    assert "\n" not in str(e.value)
+
+
+def test_actuator_ranges_draw_per_episode():
+    env = ActivePantographLineEnv(**FAST, actuator_ranges={"lag_s": [0.005, 0.02], "delay_s": [0.0, 0.01]})
+    draws = []
+    for seed in (1, 2, 1):
+        _, info = env.reset(seed=seed)
+        a = info["actuator"]
+        assert 0.005 <= a["lag_s"] <= 0.02 and 0.0 <= a["delay_s"] <= 0.01 and a["max_force_N"] == 100.0
+        assert a["sensor_noise_N"] == 2.0  # not named: the preset's
+        assert env.sim.actuators.nd[0] == round(a["delay_s"] / env.dt)
+        draws.append((a["lag_s"], a["delay_s"]))
+    assert draws[0] == draws[2] != draws[1]
+    with pytest.raises(ValueError, match="actuator_ranges") as e:
+        ActivePantographLineEnv(**FAST, actuator_ranges={"max_force_N": [10, 20]})
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match=r"actuator_ranges.lag_s"):
+        ActivePantographLineEnv(**FAST, actuator_ranges={"lag_s": [0.02, 0.01]})
+
+
+def test_catenary_env_id_takes_a_line_option():
+    """cpvt_env/ActivePantograph-v0 with ``line`` is the line env (episode_km, line_seed: a
+    training line); without it the catenary env as before; the CPVT id and the native vector
+    env refuse ``line`` in one line."""
+    env = gym.make("cpvt_env/ActivePantograph-v0", line="ideal", line_length_m=1200.0, episode_km=0.12,
+                   run_in_m=60.0, line_seed=3)
+    u = env.unwrapped
+    assert isinstance(u, ActivePantographLineEnv) and u.episode_m == 120.0 and u.line_seeds == (3, 3)
+    _, info = env.reset(seed=0)
+    assert info["line_seed"] == 3
+    from cpvt_env.envs import ActivePantographEnv
+
+    assert type(gym.make("cpvt_env/ActivePantograph-v0").unwrapped) is ActivePantographEnv
+    for make, kw, match in [
+            (gym.make, dict(line="realistic", line_seed=1_000_000), "line_seed must be a whole number in"),
+            (gym.make, dict(line="realistic", episode_km=1, episode_m=200.0), "episode_km and episode_m"),
+            (gym.make, dict(line={"name": "x"}), "line option"),
+    ]:
+        with pytest.raises(ValueError, match=match) as e:
+            make("cpvt_env/ActivePantograph-v0", **kw)
+        assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match="CPVT env"):
+        gym.make("cpvt_env/ActivePantographCPVT-v0", line="ideal")
+    with pytest.raises(ValueError, match="native vector env"):
+        gym.make_vec("cpvt_env/ActivePantograph-v0", 2, vectorization_mode="vector_entry_point", line="ideal")

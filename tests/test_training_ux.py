@@ -44,15 +44,19 @@ def _err(capsys) -> str:
 
 # ----------------------------------------------------------------------------- config format
 def test_shipped_configs_are_rl_zoo3_files_and_load_in_cpvt_train():
+    ids = set()
     for p in sorted((ROOT / "configs" / "train").glob("*.yaml")):
         data = yaml.safe_load(p.read_text())
-        assert ENV in data and "algo" not in data  # rl-zoo3 reads data[env id]; cpvt's extras elsewhere
-        zoo = data[ENV]
+        env_id = ENV if ENV in data else "cpvt_env/ActivePantographLine-v0"
+        ids.add(env_id)
+        assert env_id in data and "algo" not in data  # rl-zoo3 reads data[env id]; cpvt's extras elsewhere
+        zoo = data[env_id]
         assert {"n_timesteps", "policy"} <= set(zoo)
         cfg = load_train_config(p.stem)
-        assert cfg["env_id"] == ENV and cfg["description"] and cfg["algo"] in ("sac", "td3", "ppo")
+        assert cfg["env_id"] == env_id and cfg["description"] and cfg["algo"] in ("sac", "td3", "ppo")
         assert cfg["hyperparams"] == {k: v for k, v in zoo.items() if k not in (
             "n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs", "monitor_kwargs")}
+    assert ids == {ENV, "cpvt_env/ActivePantographLine-v0"}
 
 
 @pytest.mark.parametrize("change, fragment", [

@@ -8,6 +8,12 @@ and a number of episodes. Every episode runs on a **test seed**: seeds from
 1000). ``--seeds`` replaces the suite's test seeds with any seeds; those inside
 the training range are scored but flagged.
 
+On the line env (``cpvt_env/ActivePantographLine-v0``) the seeds are **line seeds**: each
+episode runs on the line of that seed (``reset(options={"line_seed": s})``, the start
+drawn from ``seed=s``), one scorecard row per (case, speed, line), so that the worst
+line shows; ``summary["by_speed"]`` gives the mean and worst σ reduction per speed.
+Training lines are drawn from 0..999_999 (the env's ``line_seeds`` refuses more).
+
 Per (case, speed, class) row and in the summary, against passive on the same
 seeds: the σ reduction of the 20 Hz filtered contact force, the mean shift, the
 raw (unfiltered) σ of controller and passive, the minimum force, contact loss,
@@ -42,11 +48,13 @@ from cpvt_env.io import csv_text, savefig, write_json, write_text
 
 TEST_SEEDS = range(1_000_000, 2_000_000)  # episode seeds reserved for scoring; training refuses them
 CASE_KEYS = {"name", "env", "speeds_kmh", "actuator", "env_kwargs", "episodes", "track_classes", "pantograph"}
-ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0")
+LINE_ENV = "cpvt_env/ActivePantographLine-v0"
+ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0", LINE_ENV)
 # env options that do not change a passive episode's physics (observation, reward, actuator, bookkeeping)
 NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", "actuator_stage", "control_hz",
                "target_force_N", "reward_weights", "reward_filter_hz", "preview_m", "section_progress",
-               "position_error_m", "final_metrics", "render_mode"}
+               "position_error_m", "final_metrics", "render_mode",
+               "odometry_error_pct", "balise_spacing_m", "span_length", "line_seeds"}
 SCORE_KEYS = ("std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
               "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct")
 
@@ -154,6 +162,11 @@ def _passive_env(env_id: str, kw: dict, speed: float, cls):
 
 def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
     u = env.unwrapped
+    if env_id == LINE_ENV:  # the line config's content (its tolerances and streams), not its name
+        blob = json.dumps({"env": env_id, "options": phys, "line": u.line_cfg, "pantograph": u.pan_cfg,
+                           "simulation": u.sim_cfg, "speed": speed, "line_seed": seed, "seed": seed,
+                           "version": cpvt_env.__version__, "code": _code_fingerprint()}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:32]
     vt = {}
     if u.vehicle is not None:  # the coupled model: the vehicle and track configs' contents too
         from cpvt_env.config import load_config
@@ -194,7 +207,7 @@ def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
                 pass  # a damaged entry is recomputed
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fig = _episode_figures(run_episode(env, PassiveController(), seed))
+        fig = _episode_figures(run_episode(env, PassiveController(), seed, _reset_options(env_id, seed, speed)))
     env.close()
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -202,9 +215,36 @@ def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
     return fig
 
 
+def _reset_options(env_id: str, seed: int, speed: float) -> dict | None:
+    """The reset options of a scored episode: on the line env, the line of ``seed`` at ``speed``."""
+    return {"line_seed": int(seed), "speed_kmh": float(speed)} if env_id == LINE_ENV else None
+
+
+def _score(case: dict, speed: float, cls, seeds: list, pas: list, con: list, line_seed=None) -> dict:
+    """A scorecard row from the passive and controlled episodes' figures on ``seeds``."""
+    mean = lambda xs, k: float(np.mean([x[k] for x in xs]))  # noqa: E731
+    pstd, cstd = mean(pas, "std_N"), mean(con, "std_N")
+    kw = case.get("env_kwargs") or {}
+    line = kw.get("line", "realistic") if case["env"] == LINE_ENV else kw.get("catenary", "en50318")
+    return {
+        "case": case["name"], "line": line, "line_seed": line_seed,
+        "seeds": list(seeds), "speed_kmh": speed, "track_class": cls, "actuator": case.get("actuator", "default"),
+        "pantograph": kw.get("controlled_pantograph", "leading"), "episodes": len(seeds),
+        "std_reduction_pct": 100.0 * (pstd - cstd) / pstd, "passive_std_N": pstd, "std_N": cstd,
+        "mean_shift_N": mean(con, "mean_N") - mean(pas, "mean_N"),
+        "raw_std_N": mean(con, "raw_std_N"), "passive_raw_std_N": mean(pas, "raw_std_N"),
+        "min_N": mean(con, "min_N"), "passive_min_N": mean(pas, "min_N"), "loss_pct": mean(con, "loss_pct"),
+        "actuator_rms_N": mean(con, "actuator_rms_N"), "actuator_hf_rms_N": mean(con, "actuator_hf_rms_N"),
+        "command_limit_pct": mean(con, "command_saturation_pct"),
+        "per_episode_std_reduction_pct": [100.0 * (p["std_N"] - c["std_N"]) / p["std_N"] for p, c in zip(pas, con)],
+    }
+
+
 def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: list, trust_pickle: bool,
                   cache_dir: str | None) -> tuple:
-    """One scorecard row: the controller and passive on ``seeds``. Returns (row, trace or None)."""
+    """The scorecard rows of one (case, speed, class): the controller and passive on ``seeds``
+    (one row over all of them; on the line env one row per line seed). The controller is
+    fitted once per call. Returns (rows, trace of the first seed)."""
     import gymnasium as gym
 
     from cpvt_agents import make_controller
@@ -213,7 +253,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
 
     cache = Path(cache_dir) if cache_dir else None
     env_id = case["env"]
-    ctrl = make_controller(controller_name, trust_pickle)
+    ctrl = make_controller(controller_name, trust_pickle, env_id)
     kw = dict(ctrl.env_options(), **_case_options(case))
     row_kw = dict(kw, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))
     pas, con = [], []
@@ -224,26 +264,17 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
         ctrl = ctrl.fit(env, seed=FIT_SEED)
         for i, s in enumerate(seeds):
             pas.append(_passive_episode(env_id, kw, speed, cls, s, cache))
-            ep = run_episode(env, ctrl, s)
+            ep = run_episode(env, ctrl, s, _reset_options(env_id, s, speed))
             con.append(_episode_figures(ep))
             if i == 0:
                 trace = {"x_m": ep["x_m"].tolist(), "force_N": ep["raw_force_N"].tolist(), "section": list(ep["section"])}
+                if env_id == LINE_ENV:  # the overlaps, shaded in the report's force trace
+                    trace["overlaps_m"] = [[a, b] for a, b, _ in env.unwrapped.line.overlaps]
+                    trace["line_seed"] = int(s)
         env.close()
-    mean = lambda xs, k: float(np.mean([x[k] for x in xs]))  # noqa: E731
-    pstd, cstd = mean(pas, "std_N"), mean(con, "std_N")
-    row = {
-        "case": case["name"], "line": (case.get("env_kwargs") or {}).get("catenary", "en50318"), "line_seed": None,
-        "seeds": list(seeds), "speed_kmh": speed, "track_class": cls, "actuator": case.get("actuator", "default"),
-        "pantograph": (case.get("env_kwargs") or {}).get("controlled_pantograph", "leading"), "episodes": len(seeds),
-        "std_reduction_pct": 100.0 * (pstd - cstd) / pstd, "passive_std_N": pstd, "std_N": cstd,
-        "mean_shift_N": mean(con, "mean_N") - mean(pas, "mean_N"),
-        "raw_std_N": mean(con, "raw_std_N"), "passive_raw_std_N": mean(pas, "raw_std_N"),
-        "min_N": mean(con, "min_N"), "passive_min_N": mean(pas, "min_N"), "loss_pct": mean(con, "loss_pct"),
-        "actuator_rms_N": mean(con, "actuator_rms_N"), "actuator_hf_rms_N": mean(con, "actuator_hf_rms_N"),
-        "command_limit_pct": mean(con, "command_saturation_pct"),
-        "per_episode_std_reduction_pct": [100.0 * (p["std_N"] - c["std_N"]) / p["std_N"] for p, c in zip(pas, con)],
-    }
-    return row, trace
+    if env_id == LINE_ENV:
+        return [_score(case, speed, cls, [s], [p], [c], int(s)) for s, p, c in zip(seeds, pas, con)], trace
+    return [_score(case, speed, cls, seeds, pas, con)], trace
 
 
 def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: bool = False, jobs: int = 1,
@@ -258,7 +289,7 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
         flagged += [x for x in s if x not in TEST_SEEDS]
         tasks.append((controller_name, case, v, cls, s, trust_pickle, cache_dir))
     results = run_tasks(benchmark_row, tasks, jobs, backend, ray_address)
-    cases = [r for r, _ in results]
+    cases = [row for rows, _ in results for row in rows]
     traces, seen = [], set()
     for (_, case, v, cls, *_), (_, tr) in zip(tasks, results):
         if case["name"] not in seen and tr is not None:
@@ -266,6 +297,11 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
             traces.append({"case": case["name"], "speed_kmh": v, "track_class": cls, **tr})
     summary = {k: {"mean": float(np.mean([c[k] for c in cases])), "min": float(np.min([c[k] for c in cases])),
                    "max": float(np.max([c[k] for c in cases]))} for k in SCORE_KEYS}
+    by_speed = {}
+    for c in cases:
+        by_speed.setdefault(c["speed_kmh"], []).append(c["std_reduction_pct"])
+    summary["by_speed"] = {f"{v:g}": {"mean": float(np.mean(r)), "min": float(np.min(r)), "rows": len(r)}
+                           for v, r in sorted(by_speed.items())}
     card = {"suite": suite["name"], "description": suite.get("description", ""), "controller": controller_name,
             "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop - 1],
             "seeds_in_training_range": sorted(set(flagged)), "cases": cases, "summary": summary}
@@ -273,16 +309,19 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
 
 
 def format_card(card: dict) -> str:
-    head = ["case", "speed", "class", "Δσ %", "mean shift N", "σraw ctl", "σraw pas", "min N", "loss %", "act rms",
+    head = ["case", "speed", "class", "line seed", "Δσ %", "mean shift N", "σraw ctl", "σraw pas", "min N", "loss %", "act rms",
             "act>20Hz", "cmd lim %"]
     lines = [f"{card['controller']} on suite {card['suite']}", "  ".join(f"{h:>12}" for h in head)]
     for c in card["cases"]:
-        vals = [c["case"], c["speed_kmh"], c["track_class"], c["std_reduction_pct"], c["mean_shift_N"], c["raw_std_N"],
+        vals = [c["case"], c["speed_kmh"], c["track_class"], c["line_seed"], c["std_reduction_pct"], c["mean_shift_N"], c["raw_std_N"],
                 c["passive_raw_std_N"], c["min_N"], c["loss_pct"], c["actuator_rms_N"], c["actuator_hf_rms_N"],
                 c["command_limit_pct"]]
         lines.append("  ".join(f"{v:>12.2f}" if isinstance(v, float) else f"{str(v):>12}" for v in vals))
     s = card["summary"]["std_reduction_pct"]
     lines.append(f"σ reduction: mean {s['mean']:.1f} %, min {s['min']:.1f} %")
+    if len(card["summary"]["by_speed"]) > 1:
+        lines.append("per speed: " + ", ".join(f"{v} km/h {r['mean']:.1f} % (worst {r['min']:.1f} %)"
+                                              for v, r in card["summary"]["by_speed"].items()))
     if card["seeds_in_training_range"]:
         lines.append(f"warning: seeds inside the training range scored: {card['seeds_in_training_range']}")
     return "\n".join(lines)
@@ -293,12 +332,15 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out / "scorecard.json", card)]
-    keys = ["case", "speed_kmh", "track_class", "actuator", "pantograph", "episodes", *SCORE_KEYS]
+    keys = ["case", "speed_kmh", "track_class", "line", "line_seed", "actuator", "pantograph", "episodes", *SCORE_KEYS]
     paths.append(write_text(out / "scorecard.csv", csv_text(keys, [[c[k] for k in keys] for c in card["cases"]])))
     from cpvt_train.evaluate import reduction_plot
 
-    groups = {name: [c for c in card["cases"] if c["case"] == name]
-              for name in dict.fromkeys(c["case"] for c in card["cases"])}
+    groups = {}  # case -> one point per speed: the mean over its rows (a line case has one row per line)
+    for c in card["cases"]:
+        groups.setdefault(c["case"], {}).setdefault(c["speed_kmh"], []).append(c["std_reduction_pct"])
+    groups = {name: [{"speed_kmh": v, "std_reduction_pct": float(np.mean(r))} for v, r in pts.items()]
+              for name, pts in groups.items()}
     p1 = reduction_plot(groups, out / "reduction_vs_speed.png", size=(5.5, 3.5), fontsize=7)
     fig = Figure(figsize=(8, 3))
     ax = fig.subplots()
@@ -306,23 +348,33 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
     x, f = np.asarray(tr["x_m"]), np.asarray(tr["force_N"])
     sel = (x >= tr["section"][0]) & (x <= tr["section"][1])
     ax.plot(x[sel], f[sel], lw=0.7)
+    for k, (a, b) in enumerate(tr.get("overlaps_m", [])):
+        if b >= tr["section"][0] and a <= tr["section"][1]:
+            ax.axvspan(max(a, tr["section"][0]), min(b, tr["section"][1]), color="0.85", zorder=0,
+                       label="overlap" if k == 0 else None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("contact force (N)")
-    ax.set_title(f"{tr['case']}, {tr['speed_kmh']:g} km/h, first test seed (raw force)")
+    seed_txt = f"line seed {tr['line_seed']}" if "line_seed" in tr else "first test seed"
+    ax.set_title(f"{tr['case']}, {tr['speed_kmh']:g} km/h, {seed_txt} (raw force; overlaps shaded)")
     fig.tight_layout()
     p2 = out / "force_trace.png"
     savefig(fig, p2, dpi=100)
     md = [f"# Benchmark `{card['suite']}`: {card['controller']}", "", card["description"], "",
-          "| case | speed (km/h) | class | Δσ (%) | mean shift (N) | σ raw / passive (N) | min (N) | loss (%) "
-          "| actuator rms / >20 Hz (N) | command at limit (%) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+          "| case | speed (km/h) | class | line seed | Δσ (%) | mean shift (N) | σ raw / passive (N) | min (N) | loss (%) "
+          "| actuator rms / >20 Hz (N) | command at limit (%) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for c in card["cases"]:
-        md.append(f"| {c['case']} | {c['speed_kmh']:g} | {c['track_class'] or '-'} | {c['std_reduction_pct']:.1f} "
+        md.append(f"| {c['case']} | {c['speed_kmh']:g} | {c['track_class'] or '-'} | {'-' if c['line_seed'] is None else c['line_seed']} "
+                  f"| {c['std_reduction_pct']:.1f} "
                   f"| {c['mean_shift_N']:+.2f} | {c['raw_std_N']:.1f} / {c['passive_raw_std_N']:.1f} | {c['min_N']:.1f} "
                   f"| {c['loss_pct']:.2f} | {c['actuator_rms_N']:.1f} / {c['actuator_hf_rms_N']:.1f} "
                   f"| {c['command_limit_pct']:.1f} |")
     s = card["summary"]["std_reduction_pct"]
-    md += ["", f"σ reduction over the suite: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", "",
-           "![σ reduction against speed](reduction_vs_speed.png)", "", "![force trace](force_trace.png)", ""]
+    md += ["", f"σ reduction over the suite: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", ""]
+    if len(card["summary"]["by_speed"]) > 1:
+        md += ["| speed (km/h) | mean Δσ (%) | worst Δσ (%) |", "|---:|---:|---:|"]
+        md += [f"| {v} | {r['mean']:.1f} | {r['min']:.1f} |" for v, r in card["summary"]["by_speed"].items()]
+        md.append("")
+    md += ["![σ reduction against speed](reduction_vs_speed.png)", "", "![force trace](force_trace.png)", ""]
     if card["seeds_in_training_range"]:
         md.insert(2, f"**Warning: seeds inside the training range were scored: {card['seeds_in_training_range']}.**\n")
     paths += [p1, p2, write_text(out / "report.md", "\n".join(md))]

@@ -104,11 +104,11 @@ def _cmd_benchmark(args) -> int:
     from cpvt_agents import make_controller
     from cpvt_train.benchmark import _case_options
 
-    try:
-        ctrl = make_controller(args.controller, args.trust_pickle)
-    except (FileNotFoundError, ValueError) as exc:
-        raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
     for case in suite["cases"]:  # every case's env built once: bad options and speeds as one line
+        try:
+            ctrl = make_controller(args.controller, args.trust_pickle, case["env"])
+        except (FileNotFoundError, ValueError) as exc:
+            raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
         kw = dict(ctrl.env_options(), **_case_options(case))
         if kw.get("final_metrics") is False:
             raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
@@ -212,8 +212,10 @@ def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
             raise InputError(f"--env-kwargs/--actuator/--catenary/--speeds: {exc}") from None
         except (ValueError, TypeError) as exc:
             raise InputError(f"--env-kwargs/--actuator/--catenary: {str(exc).splitlines()[0]}") from None
-        cat = env.unwrapped.cat_cfg
+        cat = getattr(env.unwrapped, "cat_cfg", None)  # the line env checks each line's wave speed at reset
         env.close()
+        if cat is None:
+            return
         for v in speeds:
             try:
                 check_speed(cat, float(v), warn=False)

@@ -59,6 +59,7 @@ ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
 # env ids BatchedVecEnv runs (value: its cpvt flag)
 BATCHED_IDS = {"cpvt_env/ActivePantograph-v0": False, "cpvt_env/ActivePantographCPVT-v0": True}
+LINE_ENV_ID = "cpvt_env/ActivePantographLine-v0"  # residual configs there fit a LineFeedforwardSchedule
 
 
 SCHEDULE_FILE = "feedforward_schedule.npz"
@@ -70,12 +71,18 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
     import gymnasium as gym
 
     from cpvt_agents.feedforward import FeedforwardSchedule
+    from cpvt_agents.line_schedule import LineFeedforwardSchedule
 
     res = cfg["residual"]
-    # fitted on the nominal line (the line is known), without training-time randomisation
+    # fitted on the nominal line (the line is known), without training-time randomisation; on the
+    # line env: on training lines, with the exact position and the preset actuator
     kw = {k: v for k, v in cfg["env_kwargs"].items()
-          if k not in ("speed_kmh", "catenary_perturbation", "position_error_m")}
+          if k not in ("speed_kmh", "catenary_perturbation", "position_error_m", "odometry_error_pct",
+                       "actuator_ranges")}
     kw["final_metrics"] = False
+    if cfg["env_id"] == LINE_ENV_ID:
+        FeedforwardSchedule = LineFeedforwardSchedule  # noqa: N806 - the same interface on lines
+        kw["span_length"] = True
 
     def report(i, n, speed, sigma):
         if progress:

@@ -5,7 +5,31 @@ from .observation import ObservationLayout
 from .vector import ActivePantographVectorEnv
 
 __all__ = ["ACTUATOR_PRESETS", "ActivePantographEnv", "ActivePantographCPVTEnv", "ActivePantographVectorEnv",
-           "ObservationLayout", "make_vector_env", "make_vector_env_cpvt"]
+           "ObservationLayout", "make_active_pantograph", "make_active_pantograph_cpvt", "make_vector_env",
+           "make_vector_env_cpvt"]
+
+
+def make_active_pantograph(line=None, **kwargs):
+    """Entry point of ``cpvt_env/ActivePantograph-v0``: the catenary env
+    (:class:`ActivePantographEnv`, ten identical EN 50318 spans, two controlled) by default;
+    with ``line`` (a line config NAME, PATH or dict) the same task along generated lines,
+    :class:`~cpvt_env.envs.line_env.ActivePantographLineEnv` (``cpvt_env/ActivePantographLine-v0``),
+    with that env's options (``line_seed`` or ``line_seeds``, ``episode_km`` or ``episode_m``, ...)."""
+    if line is None:
+        return ActivePantographEnv(**kwargs)
+    from .line_env import ActivePantographLineEnv
+
+    return ActivePantographLineEnv(line=line, **kwargs)
+
+
+def make_active_pantograph_cpvt(line=None, **kwargs):
+    """Entry point of ``cpvt_env/ActivePantographCPVT-v0``; ``line`` is refused with a one-line
+    message: lines on the coupled vehicle–track model are not built (the CPVT env runs the
+    catenary configs)."""
+    if line is not None:
+        raise ValueError("line: the CPVT env (cpvt_env/ActivePantographCPVT-v0) runs on a catenary config only; "
+                         "generated lines run on the CP model: cpvt_env/ActivePantograph-v0 with line=...")
+    return ActivePantographCPVTEnv(**kwargs)
 
 
 class ActivePantographCPVTEnv(ActivePantographEnv):
@@ -19,6 +43,10 @@ class ActivePantographCPVTEnv(ActivePantographEnv):
 def make_vector_env(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:
     """Vector entry point of ``cpvt_env/ActivePantograph-v0`` (``gymnasium.make_vec(...,
     vectorization_mode="vector_entry_point")``)."""
+    if kwargs.get("line") is not None:
+        raise ValueError("line: the native vector env batches the catenary env; for lines use "
+                         "gymnasium.make_vec(..., vectorization_mode='sync' or 'async') or SB3's SubprocVecEnv")
+    kwargs.pop("line", None)
     return ActivePantographVectorEnv(num_envs, **kwargs)
 
 

@@ -38,7 +38,8 @@ and saturation; all are assumptions):
 | 6 | train speed | / 400 km/h |
 | 7, 8 | sin, cos of 2π (position in the span) / span length | - |
 | 9.. | optional (``preview_m``): static elasticity of the catenary at each preview distance ahead, minus its mean along the span | / mean |
-| last | optional (``section_progress=True``): share of the controlled section's physics steps done, 0 at ``reset`` and 1 at its end (the position along the line is known; time-aware policies need it for the truncated horizon) | - |
+| next | optional (``section_progress=True``): share of the controlled section's physics steps done, 0 at ``reset`` and 1 at its end (the position along the line is known; time-aware policies need it for the truncated horizon) | - |
+| last | optional (``span_length=True``): length of the span (the catenary's, m), as the line env gives it, so that controllers of the line env run here too | / 60 m |
 
 Bounds are ±``OBS_BOUND`` (100), far outside anything the simulator produces
 (tests check it).
@@ -183,7 +184,7 @@ class ActivePantographEnv(gym.Env):
                  actuator_stage=0, control_hz=200.0, target_force_N="passive_mean", reward_weights=None,
                  reward_filter_hz=None,
                  first_span=None, last_span=None, preview_m=(), section_progress=False, position_error_m=0.0,
-                 catenary_perturbation=None, final_metrics=True, vehicle=None,
+                 span_length=False, catenary_perturbation=None, final_metrics=True, vehicle=None,
                  track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), pantographs=1, spacing_m=200.0,
                  controlled_pantograph="leading", render_mode=None):
         super().__init__()
@@ -256,7 +257,9 @@ class ActivePantographEnv(gym.Env):
         if not isinstance(section_progress, (bool, np.bool_)):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
-        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress)
+        self.span_length = bool(span_length)
+        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
+                                        self.span_length)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self._run_out_steps = run_out_steps(self.sim_cfg["filter"], self.system.dt)
         v_max = max(speed_kmh) if isinstance(speed_kmh, (tuple, list)) else speed_kmh
@@ -475,7 +478,10 @@ class ActivePantographEnv(gym.Env):
             for i, d in enumerate(self.preview_m):
                 o[9 + i] = (np.interp((x + d) % self._span, xs, e) - em) / em
         if self.section_progress:
-            o[-1] = min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1))
+            o[9 + len(self.preview_m)] = min(1.0, (self.sim.steps_done - self._start_step)
+                                             / max(self._end_step - self._start_step, 1))
+        if self.span_length:
+            o[-1] = self._span / sc[-1]
         return o
 
     def _info(self, reward: float, terms: dict) -> dict:

@@ -22,8 +22,9 @@ Options (all checked at construction, one-line ``ValueError`` naming the option)
 ============================  ==================  ==============================================
 option                        default             meaning
 ============================  ==================  ==============================================
-``line``                      ``"realistic"``     line config NAME or PATH (``configs/line``)
+``line``                      ``"realistic"``     line config NAME, PATH (``configs/line``) or dict
 ``line_seeds``                ``(0, 999_999)``    inclusive range the episode's line seed is drawn from
+``line_seed``                 ``None``            one training line for every episode (instead of ``line_seeds``)
 ``line_length_m``             3000.0              length of each generated line, m
 ``speed_kmh``                 ``(250.0, 325.0)``  km/h, a number or a (low, high) range drawn per episode
 ``pantograph``                ``"en50318"``       pantograph config
@@ -31,12 +32,37 @@ option                        default             meaning
 ``actuator``                  ``"default"``       preset of the catenary env (``ACTUATOR_PRESETS``)
 ``control_hz``                200.0               control rate; must divide the physics rate
 ``episode_m``                 1000.0              controlled stretch per episode, m
+``episode_km``                ``None``            the same in km (give one of the two)
 ``run_in_m``                  200.0               passive run-in before it, m
 ``target_force_N``            120.0               N; assumption: the EN 50318 pantograph's static uplift
-``position_error_m``          0.0                 m, std of the measured position's offset per episode
+``position_error_m``          0.0                 m, std of the position error left at each balise
+``odometry_error_pct``        0.0                 %, std of the odometry's scale error, drawn at each balise
+``balise_spacing_m``          500.0               m between balises (position fixes)
 ``preview_m``                 ``()``              m ahead: static elasticity there minus its span's mean, / mean
 ``section_progress``          ``False``           append the share of the controlled stretch done
+``span_length``               ``False``           append the length of the span the measured position is in
+``final_metrics``             ``True``            passive run-out and EN 50317 metrics at the episode end
+``actuator_ranges``           ``None``            per-episode uniform draws of ``lag_s``, ``delay_s``,
+                                                  ``sensor_noise_N``: ``{name: [low, high]}``
 ============================  ==================  ==============================================
+
+``actuator_ranges`` randomises the actuator per episode (domain randomisation for
+training): each named setting is drawn uniformly from its ``[low, high]`` (s, s, N),
+the others keep the preset's values; ``max_force_N`` stays the preset's (the
+observation and action scale). ``info["actuator"]`` gives the episode's draw.
+
+Measured position (odometry between balises). The train knows its position from an
+odometer that is reset at balises every ``balise_spacing_m``: at the balise at
+``b_j`` the error is ``e_j ~ N(0, position_error_m)``, and it grows from there as
+``e_j + s_j (x - b_j)`` with a scale error ``s_j ~ N(0, odometry_error_pct / 100)``
+(wheel slip and wear), both drawn per balise from the episode's generator. The
+balises lie at ``start + j * balise_spacing_m`` from the episode's start (assumption:
+real balise groups are placed by the signalling design, a few hundred metres to a
+few kilometres apart; realistic-lines.md). With both at 0 the position is exact.
+
+The span length and the phase come from the mast positions of the line database
+(surveyed positions: the realised masts, which a survey records), not from the
+design span lengths.
 
 The preview reads the line database too: the static elasticity along each
 section's own contact wire (:func:`cpvt_env.line.line_elasticity`, 1 m apart),
@@ -59,7 +85,7 @@ from gymnasium import spaces
 
 from ..analysis import contact_metrics
 from ..errors import CpvtError, SimulationError
-from ..line import generate_line, load_line
+from ..line import generate_line, load_line, validate_line
 from ..line_sim import LineSimulation
 from ..simulation import ActuatorSpec, resolve_configs
 from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
@@ -94,26 +120,40 @@ class ActivePantographLineEnv(gym.Env):
 
     def __init__(self, line="realistic", line_seeds=(0, 999_999), line_length_m=3000.0, speed_kmh=(250.0, 325.0),
                  pantograph="en50318", simulation="default", actuator="default", control_hz=200.0,
-                 episode_m=1000.0, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0, preview_m=(),
-                 section_progress=False):
+                 episode_m=1000.0, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0,
+                 odometry_error_pct=0.0, balise_spacing_m=500.0, preview_m=(), section_progress=False,
+                 span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None):
         super().__init__()
         try:
-            self.line_cfg = load_line(line)
+            self.line_cfg = validate_line(line, "line option") if isinstance(line, dict) else load_line(line)
             _, self.pan_cfg, self.sim_cfg = resolve_configs("en50318", pantograph, simulation)
         except CpvtError as exc:
             raise ValueError(str(exc)) from None
         self.line_seeds = _range("line_seeds", line_seeds, 0, 999_999, integer=True)
+        if line_seed is not None:  # a training line; test lines only through reset(options={"line_seed": ...})
+            if isinstance(line_seed, bool) or not isinstance(line_seed, (int, np.integer)) \
+                    or not 0 <= line_seed <= 999_999:
+                raise ValueError(f"line_seed must be a whole number in [0, 999999] (a training line; test lines "
+                                 f"1000000.. only through reset(options={{'line_seed': ...}})), got {line_seed!r}")
+            self.line_seeds = (int(line_seed), int(line_seed))
+        if episode_km is not None:
+            if episode_m != 1000.0:
+                raise ValueError("episode_km and episode_m: give one of the two")
+            episode_m = _positive("episode_km", episode_km, 0.01) * 1000.0
         self.line_length_m = _positive("line_length_m", line_length_m, 600.0, 60_000.0)
         self.speed_range = _range("speed_kmh", speed_kmh, 1.0, 600.0)
         if actuator not in ACTUATOR_PRESETS:
             raise ValueError(f"actuator must be one of {', '.join(ACTUATOR_PRESETS)}, got {actuator!r}")
         self.actuator = dict(ACTUATOR_PRESETS[actuator])
+        self._preset = dict(self.actuator)
+        self.actuator_ranges = self._check_actuator_ranges(actuator_ranges)
         dt = self.sim_cfg["time_step_s"]
         cz = _positive("control_hz", control_hz)
         n_sub = round(1.0 / (cz * dt))
         if n_sub < 1 or abs(n_sub * dt * cz - 1.0) > 1e-6:
             raise ValueError(f"control_hz = {control_hz} must divide the physics rate {1 / dt:g} Hz")
         self.n_sub, self.dt = int(n_sub), dt
+        self.control_dt = self.n_sub * dt  # s per env step
         self.episode_m = _positive("episode_m", episode_m, 10.0)
         self.run_in_m = _positive("run_in_m", run_in_m, 0.0)
         self.target = _positive("target_force_N", target_force_N, 0.0, 1000.0)
@@ -121,6 +161,12 @@ class ActivePantographLineEnv(gym.Env):
                                                       and math.isfinite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
         self.position_error_m = float(position_error_m)
+        if isinstance(odometry_error_pct, bool) or not (isinstance(odometry_error_pct, (int, float))
+                                                        and math.isfinite(odometry_error_pct)
+                                                        and 0 <= odometry_error_pct <= 10):
+            raise ValueError(f"odometry_error_pct must be a number in [0, 10] %, got {odometry_error_pct!r}")
+        self.odometry_error_pct = float(odometry_error_pct)
+        self.balise_spacing_m = _positive("balise_spacing_m", balise_spacing_m, 10.0, 100_000.0)
         if not isinstance(preview_m, (tuple, list)) or not all(
                 not isinstance(d, bool) and isinstance(d, (int, float)) and math.isfinite(d) and 0 <= d <= 100
                 for d in preview_m):
@@ -129,13 +175,33 @@ class ActivePantographLineEnv(gym.Env):
         if not isinstance(section_progress, (bool, np.bool_)):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
-        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress)
+        if not isinstance(span_length, (bool, np.bool_)):
+            raise ValueError(f"span_length must be true or false, got {span_length!r}")
+        self.span_length = bool(span_length)
+        if not isinstance(final_metrics, (bool, np.bool_)):
+            raise ValueError(f"final_metrics must be true or false, got {final_metrics!r}")
+        self.final_metrics = bool(final_metrics)
+        self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
+                                        self.span_length)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._run_out = run_out_steps(self.sim_cfg["filter"], dt)
         self._lines: dict = {}  # line seed -> Line (a few kept)
         self._previews: dict = {}  # line seed -> (running-wire positions, elasticity, span means) for the preview
         self.sim = None
+
+    RANDOMISABLE = {"lag_s": (0.0, 0.1), "delay_s": (0.0, 0.05), "sensor_noise_N": (0.0, 50.0)}  # s, s, N
+
+    def _check_actuator_ranges(self, ranges) -> dict:
+        if ranges is None:
+            return {}
+        allowed = ", ".join(f"{k} within [{lo:g}, {hi:g}]" for k, (lo, hi) in self.RANDOMISABLE.items())
+        if not isinstance(ranges, dict) or not ranges or set(ranges) - set(self.RANDOMISABLE):
+            raise ValueError(f"actuator_ranges must map some of {allowed} to [low, high], got {ranges!r}")
+        out = {}
+        for k, v in ranges.items():
+            out[k] = _range(f"actuator_ranges.{k}", v, *self.RANDOMISABLE[k])
+        return out
 
     # ------------------------------------------------------------------
     def _line(self, seed: int):
@@ -172,6 +238,10 @@ class ActivePantographLineEnv(gym.Env):
             raise ValueError(f"line_length_m: a {line.length_m:.0f} m line is too short for a run-in of "
                              f"{self.run_in_m:g} m and an episode of {self.episode_m:g} m")
         x_ctrl = float(rng.uniform(a, b))
+        if self.actuator_ranges:
+            self.actuator = dict(self._preset)
+            for k, (lo, hi) in self.actuator_ranges.items():
+                self.actuator[k] = float(rng.uniform(lo, hi))
         spec = ActuatorSpec(dof=0, delay_steps=int(round(self.actuator["delay_s"] / self.dt)),
                             lag_s=self.actuator["lag_s"])
         self.sim = LineSimulation(line, self.pan_cfg, self.sim_cfg, float(speed),
@@ -180,12 +250,36 @@ class ActivePantographLineEnv(gym.Env):
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
         if self.preview_m:
             self._preview = self._preview_table(int(line_seed), line)
-        self._x_err = float(rng.normal(0.0, self.position_error_m)) if self.position_error_m > 0 else 0.0
+        self._odometry_start(x_ctrl - self.run_in_m)
         self._start_step = self.sim.steps_done
         self._end_step = self._start_step + int(self.episode_m / (self.sim.speed_ms * self.dt))
         self._done = False
         self._noise, self._noise_pos = np.zeros(0), 0
+        self._clipped, self._cmd_hist, self._forces = 0, [], []
+        self.section = None
         return self._obs(), self._info({})
+
+    def _odometry_start(self, x0: float) -> None:
+        """Balises from ``x0``; the errors of each are drawn when it is passed (see the module doc)."""
+        self._balise_x, self._balise_e, self._balise_s = x0, 0.0, 0.0
+        self._odometry = self.position_error_m > 0 or self.odometry_error_pct > 0
+        if self._odometry:
+            self._next_balise(x0)
+
+    def _next_balise(self, x: float) -> None:
+        rng = self.np_random
+        self._balise_x = x
+        self._balise_e = float(rng.normal(0.0, self.position_error_m)) if self.position_error_m > 0 else 0.0
+        self._balise_s = float(rng.normal(0.0, self.odometry_error_pct / 100.0)) if self.odometry_error_pct > 0 \
+            else 0.0
+
+    def measured_position(self, x: float) -> float:
+        """The odometer's reading (m) at the true position ``x`` (m), passing balises on the way."""
+        if not self._odometry:
+            return x
+        while x >= self._balise_x + self.balise_spacing_m:
+            self._next_balise(self._balise_x + self.balise_spacing_m)
+        return x + self._balise_e + self._balise_s * (x - self._balise_x)
 
     def _preview_table(self, seed: int, line):
         """(x (m), elasticity (mm/N), its mean over the span at x) along the running wire of the line."""
@@ -216,10 +310,11 @@ class ActivePantographLineEnv(gym.Env):
 
     def _obs(self) -> np.ndarray:
         m = self.sim.measurements(0)
-        x = m.x_m + self._x_err  # measured position, located in the line database
+        x = self.measured_position(m.x_m)  # located in the line database
         masts = self.line.masts_m
         k = min(max(int(np.searchsorted(masts, x, side="right")) - 1, 0), len(masts) - 2)
-        ph = 2 * math.pi * (x - masts[k]) / (masts[k + 1] - masts[k])
+        span = masts[k + 1] - masts[k]
+        ph = 2 * math.pi * (x - masts[k]) / span
         sc = self.layout.scales
         o = [(self._measured_force(m.contact_force_N) - self.target) / sc[0], m.head_disp_m / sc[1],
              m.head_vel_m_s / sc[2], m.frame_disp_m / sc[3], m.frame_vel_m_s / sc[4],
@@ -230,12 +325,15 @@ class ActivePantographLineEnv(gym.Env):
                 o.append((np.interp(x + d, px, pe) - np.interp(x + d, px, pm)) / np.interp(x + d, px, pm))
         if self.section_progress:
             o.append(min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)))
+        if self.span_length:
+            o.append(span / sc[-1])
         o = np.array(o)
         return np.clip(np.nan_to_num(o), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
-                "x_m": self.sim.measurements(0).x_m, "actuator_force_N": self.sim.actuator_force(0)}
+                "x_m": self.sim.measurements(0).x_m, "actuator_force_N": self.sim.actuator_force(0),
+                "action_clipped": self._clipped, "actuator": dict(self.actuator)}
 
     def step(self, action):
         if self.sim is None or self._done:
@@ -243,7 +341,11 @@ class ActivePantographLineEnv(gym.Env):
         a = np.asarray(action, dtype=float).reshape(-1)
         if a.size != 1 or not math.isfinite(a[0]):
             raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
-        self.sim.set_command(float(np.clip(a[0], -1.0, 1.0)) * self.actuator["max_force_N"])
+        if abs(a[0]) > 1.0:
+            self._clipped += 1
+        cmd = float(np.clip(a[0], -1.0, 1.0)) * self.actuator["max_force_N"]
+        self._cmd_hist.append(cmd)
+        self.sim.set_command(cmd)
         k0 = self.sim.steps_done
         try:
             self.sim.advance(self.n_sub)
@@ -254,6 +356,7 @@ class ActivePantographLineEnv(gym.Env):
             return self._obs(), -10.0, True, False, info
         fh = self.force_history(k0)
         F = float(fh[-1])
+        self._forces.append(F)
         f_act = self.sim.actuator_force(0)
         terms = {"force": -((F - self.target) / F_SCALE) ** 2, "loss": -float(np.any(fh <= 0.0)),
                  "effort": -0.01 * (f_act / self.actuator["max_force_N"]) ** 2}
@@ -261,7 +364,11 @@ class ActivePantographLineEnv(gym.Env):
         info = self._info(terms)
         if truncated:
             self._done = True
-            info["metrics"] = self._final_metrics()
+            info["actuator_force_N_history"] = self.sim.actuators.hist[self._start_step:self.sim.steps_done, 0].copy()
+            info["command_N_history"] = np.asarray(self._cmd_hist)
+            info["episode_force_std_N"] = float(np.std(self._forces))  # raw, per control step (training logs)
+            if self.final_metrics:
+                info["metrics"] = self._final_metrics()
         return self._obs(), float(sum(terms.values())), False, truncated, info
 
     def force_history(self, start: int) -> np.ndarray:
@@ -284,4 +391,13 @@ class ActivePantographLineEnv(gym.Env):
         met = {k: v for k, v in ana["metrics"].items() if k != "uplift_max_mm"}
         met["raw_std_N"] = ana["indicators"]["raw_std_N"]
         met["section_m"] = [float(x0), float(x1)]
+        self.section = (float(x0), float(x1))
         return met
+
+    def episode_trace(self) -> dict:
+        """What an evaluation reads after an episode: the raw total contact force (N) and the
+        position (m) per physics step since the line run started, the physics step (s) and the
+        controlled stretch (m, m)."""
+        m = self.sim.steps_done
+        return {"contact_force_N": self.sim.hist.lam[:m].sum(axis=1), "x_m": self.sim.hist.x[:m].copy(),
+                "dt": self.dt, "section": self.section}

@@ -34,18 +34,21 @@ ACTUATOR_FORCE = ObsElement(5, "actuator_force", float("nan"), "N", "actuator fo
 SPEED = ObsElement(6, "speed", 400.0, "km/h", "train speed")
 PHASE_SIN = ObsElement(7, "phase_sin", 1.0, "-", "sin of 2 pi (measured position in the span) / span length")
 PHASE_COS = ObsElement(8, "phase_cos", 1.0, "-", "cos of the same phase")
+SPAN_SCALE_M = 60.0  # m; scale of the optional span_length element (a typical high-speed span)
 FIXED = (FORCE_ERROR, HEAD_DISP, HEAD_VEL, FRAME_DISP, FRAME_VEL, ACTUATOR_FORCE, SPEED, PHASE_SIN, PHASE_COS)
 
 
 class ObservationLayout:
     """The layout of one env: the fixed elements, then ``preview_i`` (static elasticity at
-    each preview distance, relative to its span mean) and ``section_progress`` when enabled.
+    each preview distance, relative to its span mean), ``section_progress`` and
+    ``span_length`` (the line env's line database) when enabled.
 
     Parameters: ``max_force_N`` (the actuator element's scale), ``n_preview``,
-    ``section_progress``.
+    ``section_progress``, ``span_length``.
     """
 
-    def __init__(self, max_force_N: float, n_preview: int = 0, section_progress: bool = False):
+    def __init__(self, max_force_N: float, n_preview: int = 0, section_progress: bool = False,
+                 span_length: bool = False):
         els = [e if e is not ACTUATOR_FORCE else ObsElement(5, e.name, float(max_force_N), e.unit, e.doc)
                for e in FIXED]
         for i in range(n_preview):
@@ -53,6 +56,9 @@ class ObservationLayout:
                                   "static elasticity at the preview distance minus its span mean, / mean"))
         if section_progress:
             els.append(ObsElement(len(els), "section_progress", 1.0, "-", "share of the controlled section done"))
+        if span_length:
+            els.append(ObsElement(len(els), "span_length", SPAN_SCALE_M, "m",
+                                  "length of the span the measured position is in (line database: the surveyed mast spacing)"))
         self.elements = tuple(els)
         self._by_name = {e.name: e for e in els}
         self.scales = np.array([e.scale for e in els])

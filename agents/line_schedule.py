@@ -1,0 +1,151 @@
+"""The line-indexed ILC feedforward at a grid of speeds: the base of a residual policy on lines.
+
+:class:`LineFeedforwardSchedule` holds one :class:`~cpvt_agents.line_feedforward.LineFeedforwardController`
+table set per grid speed (shape ``(n_speeds, n_classes, bins)``, N), fitted on training
+lines at that speed, and commands the linear interpolation in speed of the two
+bracketing speeds' commands (the nearest table outside the grid). It plays on the
+line env (``cpvt_env/ActivePantographLine-v0`` with ``span_length=True``) the part
+:class:`~cpvt_agents.feedforward.FeedforwardSchedule` plays on the catenary env:
+``predict``, ``max_force``, ``save``/``load`` (``.npz``, no pickle), so the residual
+wrapper and :class:`~cpvt_agents.sb3.SB3Controller` take either.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cpvt_env.envs.observation import SPEED, decode
+
+from .base import Controller
+from .line_feedforward import SPAN_ELEMENT, LineFeedforwardController
+
+
+class LineFeedforwardSchedule(Controller):
+    """``speeds_kmh`` (increasing, km/h) and one fitted :class:`LineFeedforwardController` per speed,
+    all with the same classes, bins, lead and observation index of ``span_length``."""
+
+    name = "feedforward-line-schedule"
+
+    def __init__(self, speeds_kmh, controllers: list):
+        self.speeds = np.array(speeds_kmh, float)
+        if self.speeds.ndim != 1 or self.speeds.size != len(controllers) or not controllers \
+                or np.any(np.diff(self.speeds) <= 0) or not np.all(np.isfinite(self.speeds)):
+            raise ValueError("line feedforward schedule: speeds must increase and match the controllers")
+        c0 = controllers[0]
+        for c in controllers[1:]:
+            if c.tables.shape != c0.tables.shape or not np.array_equal(c.class_centres_m, c0.class_centres_m) \
+                    or c.lead_s != c0.lead_s or c.span_index != c0.span_index or c.max_force != c0.max_force:
+                raise ValueError("line feedforward schedule: every speed's tables need the same classes, bins, "
+                                 "lead, actuator limit and observation layout")
+        self.controllers = list(controllers)
+        self.max_force, self.lead_s, self.span_index = c0.max_force, c0.lead_s, c0.span_index
+        self._speed, self._j, self._w = None, 0, 0.0
+
+    @classmethod
+    def fit_grid(cls, make_env, speeds_kmh, seed: int = 0, progress=None, **ff_kwargs):
+        """Fit one :class:`LineFeedforwardController` per speed on ``make_env(speed)`` (seeds ``seed``...)."""
+        ctrls = []
+        for i, s in enumerate(speeds_kmh):
+            env = make_env(float(s))
+            ctrls.append(LineFeedforwardController(**ff_kwargs).fit(env, seed=seed))
+            env.close()
+            if progress:
+                progress(i + 1, len(speeds_kmh), float(s), ctrls[-1].history[-1])
+        return cls(speeds_kmh, ctrls)
+
+    def _bracket(self, speed_kmh: float) -> tuple[int, float]:
+        if speed_kmh != self._speed:  # constant over an episode: computed once
+            n = self.speeds.size
+            if n == 1:
+                j, w = 0, 0.0
+            else:
+                j = int(np.clip(np.searchsorted(self.speeds, speed_kmh) - 1, 0, n - 2))
+                w = float(np.clip((speed_kmh - self.speeds[j]) / (self.speeds[j + 1] - self.speeds[j]), 0.0, 1.0))
+            self._speed, self._j, self._w = speed_kmh, j, w
+        return self._j, self._w
+
+    def command_N(self, obs) -> float:
+        """Feedforward force (N) for ``obs``: linear in speed between the grid's tables."""
+        j, w = self._bracket(decode(obs, SPEED))
+        u = self.controllers[j].command_N(obs)
+        if w > 0.0:
+            u = (1.0 - w) * u + w * self.controllers[j + 1].command_N(obs)
+        return u
+
+    def fit(self, env, seed: int = 0):
+        """Nothing to fit: checks the env's layout (``span_length`` where the tables read it) and
+        records its actuator limit (the command saturates there)."""
+        layout = getattr(env.unwrapped, "layout", None)
+        try:
+            idx = layout.index(SPAN_ELEMENT)
+        except (AttributeError, KeyError):
+            idx = None
+        if idx != self.span_index:
+            raise ValueError(f"line feedforward schedule reads {SPAN_ELEMENT!r} at observation index "
+                             f"{self.span_index}; this env has it at {idx} (cpvt_env/ActivePantographLine-v0 with "
+                             "span_length=True and the same preview and progress options)")
+        self._env_max = float(env.unwrapped.actuator["max_force_N"])
+        return self
+
+    def predict(self, obs):
+        env_max = getattr(self, "_env_max", self.max_force)
+        return np.array([min(1.0, max(-1.0, self.command_N(obs) / env_max))], np.float32)
+
+    def env_options(self) -> dict:
+        return {"span_length": True}
+
+    # ------------------------------------------------------------------ files
+    def save(self, path) -> None:
+        c0 = self.controllers[0]
+        np.savez(path, kind="line", speeds_kmh=self.speeds, tables=np.stack([c.tables for c in self.controllers]),
+                 seen=np.stack([c.seen for c in self.controllers]), classes_m=c0.classes_m,
+                 class_centres_m=c0.class_centres_m, class_halfwidth_m=c0.class_halfwidth_m, bins=c0.bins,
+                 max_force_N=c0.max_force, lead_s=c0.lead_s, span_index=c0.span_index, span_scale=c0._span_scale)
+
+    @classmethod
+    def load(cls, path) -> "LineFeedforwardSchedule":
+        from cpvt_env.errors import InputError
+
+        try:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
+                if str(d["kind"]) != "line":
+                    raise ValueError("not a line schedule")
+                speeds, tables, seen = np.array(d["speeds_kmh"], float), np.array(d["tables"], float), \
+                    np.array(d["seen"], bool)
+                classes, centres = np.array(d["classes_m"], float), np.array(d["class_centres_m"], float)
+                hw, bins = float(d["class_halfwidth_m"]), int(d["bins"])
+                fmax, lead = float(d["max_force_N"]), float(d["lead_s"])
+                idx, scale = int(d["span_index"]), float(d["span_scale"])
+        except FileNotFoundError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - truncated or foreign file
+            raise InputError(f"{path}: not a readable line feedforward schedule ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from None
+        if tables.shape != (speeds.size, classes.size, bins) or seen.shape != tables.shape \
+                or centres.shape != classes.shape or not np.all(np.isfinite(tables)):
+            raise InputError(f"{path}: not a readable line feedforward schedule (inconsistent shapes)")
+        ctrls = []
+        for t, sn in zip(tables, seen):
+            c = LineFeedforwardController(bins=bins, classes_m=classes, class_halfwidth_m=hw, max_force_N=fmax,
+                                          lead_s=lead)
+            c.class_centres_m, c._centres = centres.copy(), centres.tolist()
+            c.span_index, c._span_scale = idx, scale
+            c.tables[:], c.seen[:] = t, sn
+            c._refresh_rows()
+            ctrls.append(c)
+        return cls(speeds, ctrls)
+
+
+def load_schedule(path):
+    """The feedforward schedule in ``path``: a line schedule (``kind = "line"``) or the catenary
+    env's :class:`~cpvt_agents.feedforward.FeedforwardSchedule`."""
+    from .feedforward import FeedforwardSchedule
+
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
+            is_line = "kind" in d.files and str(d["kind"]) == "line"
+    except FileNotFoundError:
+        raise
+    except Exception:  # noqa: BLE001 - the loaders below give the one-line message
+        is_line = False
+    return LineFeedforwardSchedule.load(path) if is_line else FeedforwardSchedule.load(path)

@@ -1,0 +1,80 @@
+"""The line-indexed ILC schedule over speeds, and the residual wrapper on the line env."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_agents.line_feedforward import LineFeedforwardController
+from cpvt_agents.line_schedule import LineFeedforwardSchedule, load_schedule
+from cpvt_agents.residual import ResidualWrapper
+
+SHORT = dict(line="realistic", episode_m=150.0, line_length_m=2000.0, run_in_m=50.0, span_length=True,
+             final_metrics=False)
+
+
+@pytest.fixture(scope="module")
+def schedule():
+    make = lambda v: gym.make("cpvt_env/ActivePantographLine-v0", speed_kmh=v, **SHORT)  # noqa: E731
+    return LineFeedforwardSchedule.fit_grid(make, [250.0, 300.0], seed=0, iterations=2)
+
+
+def _obs(env, seed, speed):
+    obs, _ = env.reset(seed=seed, options={"speed_kmh": speed})
+    out = [obs]
+    for _ in range(60):
+        obs, *_ = env.step(np.zeros(1, np.float32))
+        out.append(obs)
+    return out
+
+
+def test_schedule_interpolates_in_speed_and_saves(schedule, tmp_path):
+    """At a grid speed the schedule is that speed's controller; between, the linear blend of the
+    two; outside, the nearest; the .npz round trip (no pickle) gives the same commands."""
+    env = gym.make("cpvt_env/ActivePantographLine-v0", speed_kmh=(250.0, 300.0), **SHORT)
+    c250, c300 = schedule.controllers
+    assert not np.array_equal(c250.tables, c300.tables)
+    for obs in _obs(env, 3, 275.0):
+        want = 0.5 * c250.command_N(obs) + 0.5 * c300.command_N(obs)
+        assert schedule.command_N(obs) == pytest.approx(want, abs=1e-9)
+    for obs in _obs(env, 4, 250.0)[::10]:
+        assert schedule.command_N(obs) == c250.command_N(obs)
+    p = tmp_path / "s.npz"
+    schedule.save(p)
+    again = load_schedule(p)
+    assert isinstance(again, LineFeedforwardSchedule)
+    for obs in _obs(env, 5, 290.0)[::5]:
+        assert again.command_N(obs) == schedule.command_N(obs)
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    from cpvt_env.errors import InputError
+
+    with pytest.raises(InputError, match="not a readable"):
+        load_schedule(tmp_path / "bad.npz")
+
+
+def test_residual_wrapper_on_lines(schedule):
+    """The policy's observation is the env's plus the schedule's command; the env gets
+    clip(u_ff + scale * a); a layout without span_length where the schedule reads it is refused."""
+    env = gym.make("cpvt_env/ActivePantographLine-v0", speed_kmh=300.0, **SHORT)
+    w = ResidualWrapper(env, schedule, scale=0.3)
+    obs, _ = w.reset(seed=1)
+    assert obs.shape == (env.observation_space.shape[0] + 1,)
+    assert obs[-1] == pytest.approx(schedule.predict(obs[:-1])[0])
+    for a in (0.5, -1.0, 0.0):
+        u_ff = float(obs[-1])
+        obs, _, _, _, info = w.step(np.array([a], np.float32))
+        assert info["feedforward_action"] == pytest.approx(u_ff)
+        assert info["actuator_force_N"] is not None
+        assert env.unwrapped._cmd_hist[-1] == pytest.approx(100.0 * np.clip(u_ff + 0.3 * a, -1, 1), rel=1e-6)
+    other = gym.make("cpvt_env/ActivePantographLine-v0", speed_kmh=300.0, **dict(SHORT, preview_m=[2.0]))
+    with pytest.raises(ValueError, match="span_length"):
+        ResidualWrapper(other, schedule)
+
+
+def test_schedule_needs_matching_controllers():
+    a = LineFeedforwardController(classes_m=[50.0, 60.0])
+    b = LineFeedforwardController(classes_m=[50.0, 65.0])
+    with pytest.raises(ValueError, match="same classes"):
+        LineFeedforwardSchedule([250.0, 300.0], [a, b])
+    with pytest.raises(ValueError, match="speeds must increase"):
+        LineFeedforwardSchedule([300.0, 250.0], [a, a])
