@@ -108,8 +108,12 @@ class LineFeedforwardController(Controller):
     def __init__(self, bins: int = 240, gain: float = 0.5, iterations: int = 15, smooth_bins: int = 3,
                  kp: float = 0.0, classes_m=None, class_halfwidth_m: float | None = None,
                  max_force_N: float = 100.0, lead_s: float = 0.0175):
-        if int(bins) < 2 or int(iterations) < 0 or int(smooth_bins) < 1:
-            raise ValueError(f"bins >= 2, iterations >= 0, smooth_bins >= 1; got {bins}, {iterations}, {smooth_bins}")
+        if int(bins) < 2 or int(iterations) < 0 or int(smooth_bins) < 1 or int(smooth_bins) % 2 == 0:
+            raise ValueError(f"bins >= 2, iterations >= 0, smooth_bins odd >= 1 (a centred average); got {bins}, "
+                             f"{iterations}, {smooth_bins}")
+        if not all(math.isfinite(float(v)) for v in (gain, kp, max_force_N, lead_s)) or float(max_force_N) <= 0:
+            raise ValueError(f"gain, kp, lead_s must be finite and max_force_N positive; got {gain}, {kp}, {lead_s}, "
+                             f"{max_force_N}")
         self.bins, self.gain, self.iterations, self.smooth = int(bins), float(gain), int(iterations), int(smooth_bins)
         self.kp, self.max_force, self.lead_s = float(kp), float(max_force_N), float(lead_s)
         self._given_classes = None if classes_m is None else np.array(classes_m, float)
@@ -259,7 +263,8 @@ class LineFeedforwardController(Controller):
         self.span_index, self._span_scale = idx, float(scale)
         self.max_force = float(u.actuator["max_force_N"])
         control_dt = getattr(u, "control_dt", None) or u.n_sub * u.dt
-        self.lead_s = u.actuator["delay_s"] + u.actuator["lag_s"] + 0.5 * control_dt
+        act = getattr(u, "actuator_preset", u.actuator)  # the preset, not one episode's draw (actuator_ranges)
+        self.lead_s = act["delay_s"] + act["lag_s"] + 0.5 * control_dt
         if self._given_classes is None:
             self._set_classes(*_design_classes(u.line_cfg))
         else:
@@ -314,6 +319,8 @@ class LineFeedforwardController(Controller):
                             lead_s=float(d["lead_s"]))
                 extra = dict(span_index=int(d["span_index"]), span_scale=float(d["span_scale"]),
                              history=[float(v) for v in d["history"]])
+                if "online_gain" in d.files and "online_gain" not in kwargs and cls is not LineFeedforwardController:
+                    kwargs["online_gain"] = float(d["online_gain"])  # the stored gain unless one is given
         except FileNotFoundError:
             raise
         except Exception as exc:  # noqa: BLE001 - truncated or foreign file
@@ -322,7 +329,10 @@ class LineFeedforwardController(Controller):
         if tables.shape != (classes.size, args["bins"]) or seen.shape != tables.shape \
                 or centres.shape != classes.shape or not np.all(np.isfinite(tables)):
             raise InputError(f"{path}: not a readable line feedforward (inconsistent table shapes)")
-        ctrl = cls(classes_m=classes, **args, **kwargs)
+        try:
+            ctrl = cls(classes_m=classes, **args, **kwargs)
+        except ValueError as exc:
+            raise InputError(f"{path}: not a readable line feedforward ({exc})") from None
         ctrl._set_classes(classes, 0.0)
         ctrl.class_centres_m, ctrl._centres = centres, centres.tolist()
         ctrl.tables[:], ctrl.seen[:] = tables, seen

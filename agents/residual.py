@@ -85,6 +85,9 @@ def _check_schedule(schedule, env) -> None:
                              f"has {u.actuator['max_force_N']:g} N")
         schedule.fit(env)  # checks the layout; the command saturates at this env's limit
         return
+    if not hasattr(u, "cat_cfg"):
+        raise ValueError("a catenary-env feedforward schedule (one span length) on the line env: fit a "
+                         "LineFeedforwardSchedule (agents/line_schedule.py) for lines")
     span_m = u.cat_cfg["spans"]["length_m"]
     if schedule.max_force != u.actuator["max_force_N"] or schedule.span_m != span_m:
         raise ValueError(f"feedforward schedule fitted for max_force_N {schedule.max_force:g} and spans of "

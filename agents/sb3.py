@@ -103,7 +103,8 @@ class SB3Controller(Controller):
                 break
 
     # per-episode draws and training-only settings, which an evaluation sets itself
-    TRAINING_ONLY = ("speed_kmh", "final_metrics", "track_class", "catenary_perturbation", "position_error_m")
+    TRAINING_ONLY = ("speed_kmh", "final_metrics", "track_class", "catenary_perturbation", "position_error_m",
+                     "actuator_ranges", "odometry_error_pct", "balise_spacing_m", "line_seed", "line_seeds")
 
     def env_options(self) -> dict:
         """The training env's options that shape the observation (preview, section progress,

@@ -103,6 +103,10 @@ def test_line_suite_rows_per_line_and_cache(tmp_path):
     assert len(list(cache.glob("*.json"))) == 2
     assert card["summary"]["by_speed"]["300"]["rows"] == 2
     assert traces[0]["line_seed"] == TEST_SEEDS.start and "overlaps_m" in traces[0]
+    from cpvt_env.line import generate_line, load_line
+
+    line = generate_line(load_line("realistic"), TEST_SEEDS.start, LINE_SHORT["line_length_m"])
+    assert traces[0]["overlaps_m"] == [[a, b] for a, b, _ in line.overlaps]  # the episode ran on that test line
     card0, _ = benchmark("passive", suite, cache_dir=str(cache))
     assert [r["std_reduction_pct"] for r in card0["cases"]] == [0.0, 0.0]
     k1 = passive_key("cpvt_env/ActivePantographLine-v0", LINE_SHORT, 300.0, None, 5)
@@ -110,7 +114,17 @@ def test_line_suite_rows_per_line_and_cache(tmp_path):
                      300.0, None, 5)
     k3 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, line="re330_nominal"), 300.0, None, 5)
     k4 = passive_key("cpvt_env/ActivePantographLine-v0", LINE_SHORT, 300.0, None, 6)
-    assert k1 == k2 and len({k1, k3, k4}) == 3
+    k5 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, run_in_m=60.0), 300.0, None, 5)
+    k6 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, line_seeds=(7, 7)), 300.0, None, 5)
+    import yaml as _y
+
+    from cpvt_env.config import config_root
+
+    cfg = _y.safe_load((config_root() / "line" / "realistic.yaml").read_text())
+    k7 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, line=cfg), 300.0, None, 5)
+    cfg["tolerances"]["span_length_m"] = [-1.0, 1.0]
+    k8 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, line=cfg), 300.0, None, 5)
+    assert k1 == k2 == k7 and len({k1, k3, k4, k5, k6, k8}) == 6  # the line config's content, not its name
     out = tmp_path / "bm"
     from cpvt_train.benchmark import write_card
 

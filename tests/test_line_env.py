@@ -165,8 +165,14 @@ def test_odometry_error_grows_between_balises_and_resets_there():
     """Measured = true + e_j + s_j (x - b_j) after balise b_j, with e_j, s_j drawn per balise:
     linear in x between balises (slope s_j), a jump at each balise; exact when both are 0."""
     env = ActivePantographLineEnv(**FAST, odometry_error_pct=1.0, position_error_m=0.1, balise_spacing_m=50.0)
-    env.reset(seed=1)
-    b0 = env._balise_x
+    obs, info = env.reset(seed=1)
+    b0 = env._balise_x0
+    # the observation's phase is the measured position's, not the true one
+    xm = env.measured_position(info["x_m"])
+    masts = env.line.masts_m
+    k = np.searchsorted(masts, xm, side="right") - 1
+    ph = 2 * math.pi * (xm - masts[k]) / (masts[k + 1] - masts[k])
+    assert obs[7] == pytest.approx(math.sin(ph), abs=1e-6) and abs(xm - info["x_m"]) > 1e-4
     xs = b0 + np.linspace(0.0, 149.0, 300)
     err = np.array([env.measured_position(x) - x for x in xs])
     for j in range(3):
@@ -178,7 +184,20 @@ def test_odometry_error_grows_between_balises_and_resets_there():
     assert np.sum(jumps > 5 * np.median(jumps)) == 2  # one jump at each of the two balises passed
     env.reset(seed=1)
     again = np.array([env.measured_position(x) - x for x in xs])
-    assert np.array_equal(err, again)  # the same draws for the same episode seed
+    assert np.array_equal(err, again)  # the same draws for the same episode seed; reading draws nothing
+    # the odometry draws come from a generator of their own: the rest of the episode is unchanged
+    plain = ActivePantographLineEnv(**dict(FAST, actuator="harsh"))
+    noisy = ActivePantographLineEnv(**dict(FAST, actuator="harsh"), odometry_error_pct=1.0, position_error_m=0.1)
+    o1, _ = plain.reset(seed=3)
+    o2, _ = noisy.reset(seed=3)
+    for _ in range(20):
+        o1, *_ = plain.step(np.zeros(1, np.float32))
+        o2, *_ = noisy.step(np.zeros(1, np.float32))
+    assert np.array_equal(o1[:7], o2[:7])  # force (sensor noise), motion, speed: identical
+    one = ActivePantographLineEnv(**FAST, position_error_m=0.2)  # no balise spacing: one offset per episode
+    one.reset(seed=2)
+    offs = {round(one.measured_position(x) - x, 12) for x in xs}
+    assert len(offs) == 1 and next(iter(offs)) != 0.0
     exact = ActivePantographLineEnv(**FAST)
     exact.reset(seed=1)
     assert all(exact.measured_position(x) == x for x in xs)
@@ -189,6 +208,8 @@ def test_odometry_error_grows_between_balises_and_resets_there():
     ({"odometry_error_pct": 50.0}, "odometry_error_pct"),
     ({"balise_spacing_m": 0.0}, "balise_spacing_m"),
     ({"span_length": "yes"}, "span_length"),
+    ({"line_seed": 3, "line_seeds": (0, 10)}, "line_seed and line_seeds"),
+    ({"episode_km": 0.5, "episode_m": 1000.0}, "episode_km and episode_m"),
 ])
 def test_bad_position_options_one_line(kw, match):
     with pytest.raises(ValueError, match=match) as e:

@@ -64,7 +64,10 @@ def test_adaptive_restores_fitted_tables_and_is_deterministic(fitted, tmp_path):
     loaded = LineFeedforwardController.load(path)
     assert np.array_equal(loaded.tables, ff.tables) and np.array_equal(loaded.class_centres_m, ff.class_centres_m)
     assert loaded.lead_s == ff.lead_s and loaded.span_index == ff.span_index
-    ad = AdaptiveLineFeedforward.load(path)
+    assert AdaptiveLineFeedforward.load(path).online_gain == 0.0  # the stored gain (a plain controller's)
+    ad = AdaptiveLineFeedforward.load(path, online_gain=0.1)
+    ad.save(tmp_path / "ad.npz")
+    assert AdaptiveLineFeedforward.load(tmp_path / "ad.npz").online_gain == 0.1
     assert ad.name == "feedforward-adaptive" and np.array_equal(ad.tables, ff.tables)
     opts = {"line_seed": TEST_LINE + 1, "speed_kmh": 300.0}
     a1 = _actions(env, ad, 7, opts)

@@ -78,3 +78,34 @@ def test_schedule_needs_matching_controllers():
         LineFeedforwardSchedule([250.0, 300.0], [a, b])
     with pytest.raises(ValueError, match="speeds must increase"):
         LineFeedforwardSchedule([300.0, 250.0], [a, a])
+
+
+def test_controller_names_on_the_line_env_and_training_only_options(tmp_path):
+    """make_controller picks the line variants on the line env; a line model's randomised
+    training options never reach its scoring env."""
+    from cpvt_agents import make_controller
+    from cpvt_agents.feedforward import FeedforwardController
+    from cpvt_agents.line_feedforward import AdaptiveLineFeedforward
+    from cpvt_agents.sb3 import SB3Controller
+
+    line = "cpvt_env/ActivePantographLine-v0"
+    assert type(make_controller("feedforward", env_id=line)) is LineFeedforwardController
+    assert type(make_controller("feedforward-adaptive", env_id=line)) is AdaptiveLineFeedforward
+    assert make_controller("feedforward+pid", env_id=line).kp == 0.1
+    assert type(make_controller("feedforward")) is FeedforwardController
+    with pytest.raises(ValueError, match="line env only"):
+        make_controller("feedforward-adaptive")
+    kept = {"preview_m": [2.0], "span_length": True, "section_progress": True}
+    drawn = {"actuator_ranges": {"lag_s": [0.0, 0.02]}, "odometry_error_pct": 0.1, "balise_spacing_m": 500.0,
+             "position_error_m": 0.1, "speed_kmh": [200.0, 330.0], "final_metrics": False, "line_seeds": [0, 9]}
+    ctrl = SB3Controller.__new__(SB3Controller)
+    ctrl.env_kwargs = dict(kept, **drawn)
+    assert ctrl.env_options() == kept
+
+
+def test_catenary_env_render_modes_still_reach_gymnasium():
+    env = gym.make("cpvt_env/ActivePantograph-v0", render_mode="rgb_array")
+    assert env.unwrapped.render_mode == "rgb_array"
+    with pytest.raises(ValueError, match="line env's options apply: catenary") as e:
+        gym.make("cpvt_env/ActivePantograph-v0", line="ideal", catenary="en50318")
+    assert "\n" not in str(e.value)

@@ -14,6 +14,9 @@ drawn from ``seed=s``), one scorecard row per (case, speed, line), so that the w
 line shows; ``summary["by_speed"]`` gives the mean and worst σ reduction per speed.
 Training lines are drawn from 0..999_999 (the env's ``line_seeds`` refuses more).
 
+The summary's mean and minimum, and ``by_speed``, are over rows: a line case counts once
+per line, so in a suite that mixes kinds the line cases weigh by their number of lines.
+
 Per (case, speed, class) row and in the summary, against passive on the same
 seeds: the σ reduction of the 20 Hz filtered contact force, the mean shift, the
 raw (unfiltered) σ of controller and passive, the minimum force, contact loss,
@@ -54,7 +57,7 @@ ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0", L
 NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", "actuator_stage", "control_hz",
                "target_force_N", "reward_weights", "reward_filter_hz", "preview_m", "section_progress",
                "position_error_m", "final_metrics", "render_mode",
-               "odometry_error_pct", "balise_spacing_m", "span_length", "line_seeds"}
+               "odometry_error_pct", "balise_spacing_m", "span_length"}
 SCORE_KEYS = ("std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
               "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct")
 
@@ -97,6 +100,9 @@ def load_suite(name_or_path: str) -> dict:
             raise ConfigError(f"{where}.name must be a non-empty text, got {c['name']!r}")
         if c["env"] not in ENV_IDS:
             raise ConfigError(f"{where}.env must be one of {', '.join(ENV_IDS)}, got {c['env']!r}")
+        if c["env"] != LINE_ENV and isinstance(c.get("env_kwargs"), dict) and c["env_kwargs"].get("line") is not None:
+            raise ConfigError(f"{where}.env_kwargs.line: line cases name env {LINE_ENV} (the scorecard runs test "
+                              "lines there)")
         sp = c["speeds_kmh"]
         if not isinstance(sp, list) or not sp or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                          and 0 < v < 1000 for v in sp):
@@ -145,6 +151,12 @@ def _code_fingerprint() -> str:
         for f in sorted(root.rglob("*.py")):
             h.update(str(f.relative_to(root)).encode())
             h.update(f.read_bytes())
+        # and the code that turns an episode into the cached figures
+        from cpvt_agents import evaluate_episode
+        from cpvt_train import evaluate
+
+        for mod in (evaluate_episode, evaluate):
+            h.update(Path(mod.__file__).read_bytes())
         _CODE = h.hexdigest()[:16]
     return _CODE
 
@@ -163,7 +175,9 @@ def _passive_env(env_id: str, kw: dict, speed: float, cls):
 def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
     u = env.unwrapped
     if env_id == LINE_ENV:  # the line config's content (its tolerances and streams), not its name
-        blob = json.dumps({"env": env_id, "options": phys, "line": u.line_cfg, "pantograph": u.pan_cfg,
+        line = {k: v for k, v in u.line_cfg.items() if k != "_source"}  # content, not where it was read from
+        opts = {k: v for k, v in phys.items() if k != "line"}  # the line by its content (below), not its name
+        blob = json.dumps({"env": env_id, "options": opts, "line": line, "pantograph": u.pan_cfg,
                            "simulation": u.sim_cfg, "speed": speed, "line_seed": seed, "seed": seed,
                            "version": cpvt_env.__version__, "code": _code_fingerprint()}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:32]

@@ -151,6 +151,11 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
     kw = dict(make_controller(controller_name, trust_pickle).env_options(), **(env_kwargs or {}))
+    if kw.get("line") is not None:
+        from cpvt_env.errors import InputError
+
+        raise InputError("line: cpvt evaluate runs the catenary envs; score a controller on generated lines with "
+                         "cpvt benchmark --suite realistic (test lines, one row per line)")
     settings = {"env": env_id, "controller": controller_name, "model": _model_fingerprint(controller_name),
                 "version": cpvt_env.__version__, "seed": seed, "episodes": episodes, "env_kwargs": kw}
     grid = [(float(s), c) for s in speeds for c in classes]

@@ -141,6 +141,10 @@ def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | N
 def _check_before_training(cfg: dict, src: str, resume: str | None):
     """One-line ConfigErrors for what would otherwise fail minutes later; returns (noise_type, noise_std) or None."""
     hp = cfg["hyperparams"]
+    if cfg["env_id"] != LINE_ENV_ID and (cfg.get("env_kwargs") or {}).get("line") is not None:
+        raise ConfigError(f"{src}: env_kwargs.line: train on generated lines with the env id {LINE_ENV_ID}")
+    if cfg["env_id"] == LINE_ENV_ID and cfg["vec_env"] == "batched":
+        raise ConfigError(f"{src}: vec_env: batched runs the catenary envs; the line env trains with dummy or subproc")
     noise = None
     if "noise_type" in hp or "noise_std" in hp:
         kind, std = hp.get("noise_type"), hp.get("noise_std", 0.1)

@@ -11,7 +11,7 @@
 # Hyperparameters: the shipped catenary-env residual's (td3_residual_activepantograph.yaml).
 description: TD3 residual over the line-indexed ILC schedule on randomised realistic lines (actuator and position error randomised)
 cpvt_env/ActivePantographLine-v0:
-  n_timesteps: 80000
+  n_timesteps: 120000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false}  # observations only

@@ -19,6 +19,13 @@ def make_active_pantograph(line=None, **kwargs):
         return ActivePantographEnv(**kwargs)
     from .line_env import ActivePantographLineEnv
 
+    import inspect
+
+    allowed = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - {"self", "line"}
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        raise ValueError(f"with line=, the line env's options apply: {', '.join(unknown)} is not one of them "
+                         f"(allowed: {', '.join(sorted(allowed))})")
     return ActivePantographLineEnv(line=line, **kwargs)
 
 
@@ -30,6 +37,11 @@ def make_active_pantograph_cpvt(line=None, **kwargs):
         raise ValueError("line: the CPVT env (cpvt_env/ActivePantographCPVT-v0) runs on a catenary config only; "
                          "generated lines run on the CP model: cpvt_env/ActivePantograph-v0 with line=...")
     return ActivePantographCPVTEnv(**kwargs)
+
+
+# gymnasium reads the entry point's metadata (render modes) to wrap the env; the catenary env's
+make_active_pantograph.metadata = ActivePantographEnv.metadata
+make_active_pantograph_cpvt.metadata = ActivePantographEnv.metadata  # the CPVT env inherits it
 
 
 class ActivePantographCPVTEnv(ActivePantographEnv):
@@ -52,4 +64,7 @@ def make_vector_env(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:
 
 def make_vector_env_cpvt(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:
     """Vector entry point of ``cpvt_env/ActivePantographCPVT-v0``."""
+    if kwargs.get("line") is not None:
+        raise ValueError("line: the CPVT env (cpvt_env/ActivePantographCPVT-v0) runs on a catenary config only")
+    kwargs.pop("line", None)
     return ActivePantographVectorEnv(num_envs, env_class=ActivePantographCPVTEnv, **kwargs)

@@ -23,7 +23,8 @@ Options (all checked at construction, one-line ``ValueError`` naming the option)
 option                        default             meaning
 ============================  ==================  ==============================================
 ``line``                      ``"realistic"``     line config NAME, PATH (``configs/line``) or dict
-``line_seeds``                ``(0, 999_999)``    inclusive range the episode's line seed is drawn from
+``line_seeds``                ``None``            inclusive range the episode's line seed is drawn from
+                                                  (``None``: the training range 0..999_999)
 ``line_seed``                 ``None``            one training line for every episode (instead of ``line_seeds``)
 ``line_length_m``             3000.0              length of each generated line, m
 ``speed_kmh``                 ``(250.0, 325.0)``  km/h, a number or a (low, high) range drawn per episode
@@ -31,13 +32,13 @@ option                        default             meaning
 ``simulation``                ``"default"``       numerical settings config
 ``actuator``                  ``"default"``       preset of the catenary env (``ACTUATOR_PRESETS``)
 ``control_hz``                200.0               control rate; must divide the physics rate
-``episode_m``                 1000.0              controlled stretch per episode, m
+``episode_m``                 ``None``            controlled stretch per episode, m (``None``: 1000 m)
 ``episode_km``                ``None``            the same in km (give one of the two)
 ``run_in_m``                  200.0               passive run-in before it, m
 ``target_force_N``            120.0               N; assumption: the EN 50318 pantograph's static uplift
 ``position_error_m``          0.0                 m, std of the position error left at each balise
 ``odometry_error_pct``        0.0                 %, std of the odometry's scale error, drawn at each balise
-``balise_spacing_m``          500.0               m between balises (position fixes)
+``balise_spacing_m``          ``None``            m between balises (position fixes); ``None``: one at the start
 ``preview_m``                 ``()``              m ahead: static elasticity there minus its span's mean, / mean
 ``section_progress``          ``False``           append the share of the controlled stretch done
 ``span_length``               ``False``           append the length of the span the measured position is in
@@ -55,10 +56,15 @@ Measured position (odometry between balises). The train knows its position from 
 odometer that is reset at balises every ``balise_spacing_m``: at the balise at
 ``b_j`` the error is ``e_j ~ N(0, position_error_m)``, and it grows from there as
 ``e_j + s_j (x - b_j)`` with a scale error ``s_j ~ N(0, odometry_error_pct / 100)``
-(wheel slip and wear), both drawn per balise from the episode's generator. The
-balises lie at ``start + j * balise_spacing_m`` from the episode's start (assumption:
-real balise groups are placed by the signalling design, a few hundred metres to a
-few kilometres apart; realistic-lines.md). With both at 0 the position is exact.
+(wheel slip and wear). The balises lie at ``x0 + j * balise_spacing_m`` from the
+start of the run-in ``x0`` (assumption: real balise groups are placed by the
+signalling design, a few hundred metres to a few kilometres apart;
+realistic-lines.md); with ``balise_spacing_m=None`` there is one, at ``x0``, so
+``position_error_m`` is one offset per episode and the scale error grows over the
+whole episode. All ``e_j`` and ``s_j`` of an episode are drawn at reset from a
+generator of their own, spawned from the episode's seed: turning the odometry on
+changes no other draw (sensor noise, starts), and reading the measured position
+(:meth:`measured_position`) draws nothing. With both at 0 the position is exact.
 
 The span length and the phase come from the mast positions of the line database
 (surveyed positions: the realised masts, which a survey records), not from the
@@ -118,10 +124,10 @@ class ActivePantographLineEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, line="realistic", line_seeds=(0, 999_999), line_length_m=3000.0, speed_kmh=(250.0, 325.0),
+    def __init__(self, line="realistic", line_seeds=None, line_length_m=3000.0, speed_kmh=(250.0, 325.0),
                  pantograph="en50318", simulation="default", actuator="default", control_hz=200.0,
-                 episode_m=1000.0, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0,
-                 odometry_error_pct=0.0, balise_spacing_m=500.0, preview_m=(), section_progress=False,
+                 episode_m=None, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0,
+                 odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None):
         super().__init__()
         try:
@@ -129,7 +135,10 @@ class ActivePantographLineEnv(gym.Env):
             _, self.pan_cfg, self.sim_cfg = resolve_configs("en50318", pantograph, simulation)
         except CpvtError as exc:
             raise ValueError(str(exc)) from None
-        self.line_seeds = _range("line_seeds", line_seeds, 0, 999_999, integer=True)
+        if line_seed is not None and line_seeds is not None:
+            raise ValueError("line_seed and line_seeds: give one of the two (one training line, or a range)")
+        self.line_seeds = _range("line_seeds", (0, 999_999) if line_seeds is None else line_seeds, 0, 999_999,
+                                 integer=True)
         if line_seed is not None:  # a training line; test lines only through reset(options={"line_seed": ...})
             if isinstance(line_seed, bool) or not isinstance(line_seed, (int, np.integer)) \
                     or not 0 <= line_seed <= 999_999:
@@ -137,15 +146,16 @@ class ActivePantographLineEnv(gym.Env):
                                  f"1000000.. only through reset(options={{'line_seed': ...}})), got {line_seed!r}")
             self.line_seeds = (int(line_seed), int(line_seed))
         if episode_km is not None:
-            if episode_m != 1000.0:
+            if episode_m is not None:
                 raise ValueError("episode_km and episode_m: give one of the two")
             episode_m = _positive("episode_km", episode_km, 0.01) * 1000.0
+        episode_m = 1000.0 if episode_m is None else episode_m
         self.line_length_m = _positive("line_length_m", line_length_m, 600.0, 60_000.0)
         self.speed_range = _range("speed_kmh", speed_kmh, 1.0, 600.0)
         if actuator not in ACTUATOR_PRESETS:
             raise ValueError(f"actuator must be one of {', '.join(ACTUATOR_PRESETS)}, got {actuator!r}")
         self.actuator = dict(ACTUATOR_PRESETS[actuator])
-        self._preset = dict(self.actuator)
+        self.actuator_preset = dict(self.actuator)  # the preset (actuator_ranges draw around it per episode)
         self.actuator_ranges = self._check_actuator_ranges(actuator_ranges)
         dt = self.sim_cfg["time_step_s"]
         cz = _positive("control_hz", control_hz)
@@ -157,16 +167,18 @@ class ActivePantographLineEnv(gym.Env):
         self.episode_m = _positive("episode_m", episode_m, 10.0)
         self.run_in_m = _positive("run_in_m", run_in_m, 0.0)
         self.target = _positive("target_force_N", target_force_N, 0.0, 1000.0)
-        if isinstance(position_error_m, bool) or not (isinstance(position_error_m, (int, float))
+        if isinstance(position_error_m, bool) or not (isinstance(position_error_m, (int, float, np.integer, np.floating))
                                                       and math.isfinite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
         self.position_error_m = float(position_error_m)
-        if isinstance(odometry_error_pct, bool) or not (isinstance(odometry_error_pct, (int, float))
+        if isinstance(odometry_error_pct, bool) or not (isinstance(odometry_error_pct, (int, float, np.integer,
+                                                                                         np.floating))
                                                         and math.isfinite(odometry_error_pct)
                                                         and 0 <= odometry_error_pct <= 10):
             raise ValueError(f"odometry_error_pct must be a number in [0, 10] %, got {odometry_error_pct!r}")
         self.odometry_error_pct = float(odometry_error_pct)
-        self.balise_spacing_m = _positive("balise_spacing_m", balise_spacing_m, 10.0, 100_000.0)
+        self.balise_spacing_m = None if balise_spacing_m is None else \
+            _positive("balise_spacing_m", balise_spacing_m, 10.0, 100_000.0)
         if not isinstance(preview_m, (tuple, list)) or not all(
                 not isinstance(d, bool) and isinstance(d, (int, float)) and math.isfinite(d) and 0 <= d <= 100
                 for d in preview_m):
@@ -239,9 +251,11 @@ class ActivePantographLineEnv(gym.Env):
                              f"{self.run_in_m:g} m and an episode of {self.episode_m:g} m")
         x_ctrl = float(rng.uniform(a, b))
         if self.actuator_ranges:
-            self.actuator = dict(self._preset)
+            self.actuator = dict(self.actuator_preset)
             for k, (lo, hi) in self.actuator_ranges.items():
                 self.actuator[k] = float(rng.uniform(lo, hi))
+            # the delay the run applies: a whole number of physics steps
+            self.actuator["delay_s"] = round(self.actuator["delay_s"] / self.dt) * self.dt
         spec = ActuatorSpec(dof=0, delay_steps=int(round(self.actuator["delay_s"] / self.dt)),
                             lag_s=self.actuator["lag_s"])
         self.sim = LineSimulation(line, self.pan_cfg, self.sim_cfg, float(speed),
@@ -260,26 +274,28 @@ class ActivePantographLineEnv(gym.Env):
         return self._obs(), self._info({})
 
     def _odometry_start(self, x0: float) -> None:
-        """Balises from ``x0``; the errors of each are drawn when it is passed (see the module doc)."""
-        self._balise_x, self._balise_e, self._balise_s = x0, 0.0, 0.0
+        """Balises from ``x0`` to the end of the line, and every balise's errors, drawn now from a
+        generator spawned from the episode's seed (see the module doc)."""
+        self._balise_x0 = x0
         self._odometry = self.position_error_m > 0 or self.odometry_error_pct > 0
-        if self._odometry:
-            self._next_balise(x0)
-
-    def _next_balise(self, x: float) -> None:
-        rng = self.np_random
-        self._balise_x = x
-        self._balise_e = float(rng.normal(0.0, self.position_error_m)) if self.position_error_m > 0 else 0.0
-        self._balise_s = float(rng.normal(0.0, self.odometry_error_pct / 100.0)) if self.odometry_error_pct > 0 \
-            else 0.0
+        if not self._odometry:
+            return
+        g = np.random.default_rng(self.np_random.bit_generator.seed_seq.spawn(1)[0])
+        n = 1 if self.balise_spacing_m is None else \
+            int((self.line.masts_m[-1] - x0) // self.balise_spacing_m) + 2
+        self._balise_e = g.normal(0.0, self.position_error_m, n) if self.position_error_m > 0 else np.zeros(n)
+        self._balise_s = g.normal(0.0, self.odometry_error_pct / 100.0, n) if self.odometry_error_pct > 0 \
+            else np.zeros(n)
 
     def measured_position(self, x: float) -> float:
-        """The odometer's reading (m) at the true position ``x`` (m), passing balises on the way."""
+        """The odometer's reading (m) at the true position ``x`` (m); draws nothing."""
         if not self._odometry:
             return x
-        while x >= self._balise_x + self.balise_spacing_m:
-            self._next_balise(self._balise_x + self.balise_spacing_m)
-        return x + self._balise_e + self._balise_s * (x - self._balise_x)
+        d = x - self._balise_x0
+        j = 0 if self.balise_spacing_m is None else min(max(int(d // self.balise_spacing_m), 0),
+                                                        len(self._balise_e) - 1)
+        b = self._balise_x0 + (0.0 if self.balise_spacing_m is None else j * self.balise_spacing_m)
+        return x + float(self._balise_e[j]) + float(self._balise_s[j]) * (x - b)
 
     def _preview_table(self, seed: int, line):
         """(x (m), elasticity (mm/N), its mean over the span at x) along the running wire of the line."""
