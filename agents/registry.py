@@ -11,6 +11,8 @@ from .sb3 import SB3Controller
 
 # the shipped controller in the safe form (agents/safe_model.py): weights, settings and statistics, no pickle
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
+# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedule
+PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "model.policy.pt"
 
 
 LINE_ENV = "cpvt_env/ActivePantographLine-v0"
@@ -23,12 +25,15 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
     ``env_id`` picks the variant a name means on that env: on the line env
     (``cpvt_env/ActivePantographLine-v0``) ``feedforward`` is the ILC table indexed by the line
     database (:class:`~cpvt_agents.line_feedforward.LineFeedforwardController`), fitted on
-    training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span."""
+    training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span; ``pid``
+    takes the gains searched on training lines (Kp 0.2, Kd 0.025 s)."""
     if name == "passive":
         return PassiveController()
-    if name == "pid":
-        return PIDController()
     on_line = env_id == LINE_ENV
+    if name == "pid":
+        # on lines the gains of the search on training lines (studies/pid_search_line.py, docs/control.md):
+        # the best sigma among gains at least 4x below the Kp where the loop degrades (1.6)
+        return PIDController(kp=0.2, kd=0.025) if on_line else PIDController()
     if name in ("feedforward", "feedforward+pid", "feedforward-adaptive") and on_line:
         from .line_feedforward import AdaptiveLineFeedforward, LineFeedforwardController
 
@@ -48,7 +53,12 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         if not path.is_file():
             raise FileNotFoundError(f"pretrained schedule missing: {path}")
         return FeedforwardSchedule.load(path)
-    if name == "pretrained":
+    if name == "pretrained-line":
+        if not PRETRAINED_LINE.is_file():
+            raise FileNotFoundError(f"pretrained line model missing: {PRETRAINED_LINE} "
+                                    "(agents/pretrained_line/README.md says how to rebuild it)")
+        return SB3Controller(PRETRAINED_LINE)  # never a pickle
+    if name in ("pretrained", "pretrained-en50318"):
         if not PRETRAINED.is_file():
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
                                     "(agents/pretrained/README.md says how to rebuild it)")
@@ -60,7 +70,7 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
-                     "pretrained, "
+                     "pretrained (= pretrained-en50318), pretrained-line, "
                      "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 

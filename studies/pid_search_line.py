@@ -18,6 +18,9 @@ import cpvt_env  # noqa: F401
 from cpvt_agents import PassiveController, PIDController
 from cpvt_agents.evaluate_episode import run_episode
 
+# Kp x Kd around the catenary env's choice (0.05, 0.05), then towards the best corner of that grid
+GRID = [(kp, kd) for kp in (0.0, 0.05, 0.2) for kd in (0.025, 0.05, 0.1)] + \
+    [(kp, kd) for kp in (0.2, 0.8, 1.6) for kd in (0.006, 0.012)] + [(0.8, 0.025), (1.6, 0.025)]
 SEEDS = (0, 1)  # episode seeds: the env draws the line seed (training range) and the start from them
 
 
@@ -33,14 +36,13 @@ def main() -> None:
         print(f"passive sigma {np.mean(passive):.2f} N (training lines {lines})")
         print("| Kp (N/N) | Kd (N·s/N) | σ (N) | Δσ vs passive | loss (%) |")
         print("|---:|---:|---:|---:|---:|")
-        for kp in (0.0, 0.05, 0.2):
-            for kd in (0.025, 0.05, 0.1):
-                ctrl = PIDController(kp=kp, kd=kd).fit(env)
-                eps = [run_episode(env, ctrl, s, opts)["metrics"] for s in SEEDS]
-                sig = float(np.mean([m["std_N"] for m in eps]))
-                loss = float(np.mean([m["loss_pct"] for m in eps]))
-                print(f"| {kp:g} | {kd:g} | {sig:.2f} | {100 * (sig / np.mean(passive) - 1):+.1f} % | {loss:.2f} |",
-                      flush=True)
+        for kp, kd in GRID:
+            ctrl = PIDController(kp=kp, kd=kd).fit(env)
+            eps = [run_episode(env, ctrl, s, opts)["metrics"] for s in SEEDS]
+            sig = float(np.mean([m["std_N"] for m in eps]))
+            loss = float(np.mean([m["loss_pct"] for m in eps]))
+            print(f"| {kp:g} | {kd:g} | {sig:.2f} | {100 * (sig / np.mean(passive) - 1):+.1f} % | {loss:.2f} |",
+                  flush=True)
 
 
 if __name__ == "__main__":

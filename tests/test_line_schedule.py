@@ -93,6 +93,8 @@ def test_controller_names_on_the_line_env_and_training_only_options(tmp_path):
     assert type(make_controller("feedforward-adaptive", env_id=line)) is AdaptiveLineFeedforward
     assert make_controller("feedforward+pid", env_id=line).kp == 0.1
     assert type(make_controller("feedforward")) is FeedforwardController
+    assert (make_controller("pid", env_id=line).kp, make_controller("pid", env_id=line).kd) == (0.2, 0.025)
+    assert (make_controller("pid").kp, make_controller("pid").kd) == (0.05, 0.05)
     with pytest.raises(ValueError, match="line env only"):
         make_controller("feedforward-adaptive")
     kept = {"preview_m": [2.0], "span_length": True, "section_progress": True}

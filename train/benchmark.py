@@ -131,6 +131,19 @@ def _rows(suite: dict):
                 yield c, float(v), cls
 
 
+# options of the line env alone: a line-trained model brings them, a catenary-env case does not take them
+LINE_ONLY = {"line", "line_length_m", "episode_m", "episode_km", "run_in_m", "line_seed", "line_seeds",
+             "odometry_error_pct", "balise_spacing_m", "actuator_ranges"}
+
+
+def controller_options(ctrl, env_id: str) -> dict:
+    """The env options ``ctrl`` needs (its observation layout) for a case on ``env_id``: a model
+    trained on lines keeps its observation options (preview, span length, progress) on the
+    catenary envs, without the line env's own options."""
+    kw = dict(ctrl.env_options())
+    return kw if env_id == LINE_ENV else {k: v for k, v in kw.items() if k not in LINE_ONLY}
+
+
 def _case_options(case: dict) -> dict:
     kw = dict(case.get("env_kwargs") or {})
     if case.get("actuator"):
@@ -268,7 +281,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
     cache = Path(cache_dir) if cache_dir else None
     env_id = case["env"]
     ctrl = make_controller(controller_name, trust_pickle, env_id)
-    kw = dict(ctrl.env_options(), **_case_options(case))
+    kw = dict(controller_options(ctrl, env_id), **_case_options(case))
     row_kw = dict(kw, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))
     pas, con = [], []
     trace = None

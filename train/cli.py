@@ -34,7 +34,8 @@ def register(sub, commands: dict) -> None:
 
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
-                   help="passive, pid, feedforward, feedforward+pid, pretrained, pretrained-schedule, a cpvt train "
+                   help="passive, pid, feedforward, feedforward+pid, feedforward-adaptive (lines), pretrained, "
+                        "pretrained-line, pretrained-schedule, a cpvt train "
                         "RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
                         "RUN_DIR/checkpoints/rl_model_N_steps.zip, a model STEM.zip/STEM.policy.pt, or an rl-zoo3 "
                         "output folder logs/ALGO/ENV_N (pickles: needs --trust-pickle)")
@@ -102,14 +103,14 @@ def _cmd_benchmark(args) -> int:
         raise InputError("--ray-address needs --backend ray")
     suite = load_suite(args.suite)  # one-line errors before any work
     from cpvt_agents import make_controller
-    from cpvt_train.benchmark import _case_options
+    from cpvt_train.benchmark import _case_options, controller_options
 
     for case in suite["cases"]:  # every case's env built once: bad options and speeds as one line
         try:
             ctrl = make_controller(args.controller, args.trust_pickle, case["env"])
         except (FileNotFoundError, ValueError) as exc:
             raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
-        kw = dict(ctrl.env_options(), **_case_options(case))
+        kw = dict(controller_options(ctrl, case["env"]), **_case_options(case))
         if kw.get("final_metrics") is False:
             raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
         try:

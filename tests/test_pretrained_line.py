@@ -1,0 +1,35 @@
+"""The shipped line controller (agents/pretrained_line): safe files, small, and working on test lines."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_agents import PassiveController, make_controller
+from cpvt_agents.evaluate_episode import run_episode
+from cpvt_agents.registry import PRETRAINED_LINE
+
+LINE = "cpvt_env/ActivePantographLine-v0"
+pytestmark = pytest.mark.skipif(not PRETRAINED_LINE.is_file(), reason="no shipped line controller")
+
+
+def test_shipped_files_are_data_and_small():
+    files = sorted(p.name for p in PRETRAINED_LINE.parent.iterdir())
+    assert not [f for f in files if f.endswith((".pkl", ".zip"))]  # no pickle
+    assert {"model.policy.pt", "model.json", "model.norm.npz", "config.yaml", "feedforward_schedule.npz"} <= set(files)
+    assert sum(p.stat().st_size for p in PRETRAINED_LINE.parent.iterdir()) < 5 * 2**20
+
+
+def test_runs_on_a_test_line_and_beats_passive():
+    ctrl = make_controller("pretrained-line", env_id=LINE)
+    opts = ctrl.env_options()
+    assert opts.get("span_length") is True and "actuator_ranges" not in opts and "odometry_error_pct" not in opts
+    env = gym.make(LINE, **dict(opts, episode_m=300.0, line_length_m=2000.0, run_in_m=100.0))
+    ctrl.fit(env)
+    reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
+    passive = run_episode(env, PassiveController(), 1_000_000, reset)["metrics"]
+    a = run_episode(env, ctrl, 1_000_000, reset)
+    b = run_episode(env, ctrl, 1_000_000, reset)
+    assert np.array_equal(a["command_N"], b["command_N"])  # deterministic
+    assert a["metrics"]["std_N"] < 0.8 * passive["std_N"], (a["metrics"]["std_N"], passive["std_N"])
+    assert a["metrics"]["loss_pct"] == 0.0
