@@ -53,6 +53,17 @@ class LineFeedforwardSchedule(Controller):
                 progress(i + 1, len(speeds_kmh), float(s), ctrls[-1].history[-1])
         return cls(speeds_kmh, ctrls)
 
+    def refit(self, env, seed: int = 0, iterations: int = 15) -> "LineFeedforwardSchedule":
+        """A schedule of one table set fitted on ``env`` (its own training draws ``seed``...; the
+        env's fixed speed), with this schedule's classes, bins and lead: the feedforward for a
+        catenary other than the one the schedule was fitted on."""
+        c0 = self.controllers[0]
+        ctrl = LineFeedforwardController(bins=c0.bins, iterations=iterations, classes_m=c0.class_centres_m,
+                                         class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force)
+        ctrl.fit(env, seed=seed)
+        ctrl.lead_s = c0.lead_s  # the residual was trained with this lead
+        return LineFeedforwardSchedule([float(env.unwrapped.speed_kmh)], [ctrl])
+
     def _bracket(self, speed_kmh: float) -> tuple[int, float]:
         if speed_kmh != self._speed:  # constant over an episode: computed once
             n = self.speeds.size

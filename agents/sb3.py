@@ -131,10 +131,17 @@ class SB3Controller(Controller):
         return a
 
     def fit(self, env, seed: int = 0):
-        """Nothing to fit; records the env's actuator force limit (see :meth:`predict`) and checks
-        that a line schedule's observation layout is this env's."""
+        """Records the env's actuator force limit (see :meth:`predict`) and checks that a line
+        schedule's observation layout is this env's. A line schedule on a catenary env (not a
+        generated line: its tables belong to another catenary) is refitted there first, on the
+        env's own training draws from ``seed``, as the ``feedforward`` baseline is; the policy is
+        kept (:meth:`LineFeedforwardSchedule.refit`)."""
         self._env_max = float(env.unwrapped.actuator["max_force_N"])
         if self.schedule is not None and hasattr(self.schedule, "span_index"):
+            if not hasattr(self, "_line_schedule"):
+                self._line_schedule = self.schedule  # the shipped one
+            on_line = hasattr(env.unwrapped, "line_cfg")
+            self.schedule = self._line_schedule if on_line else self._line_schedule.refit(env, seed)
             self.schedule.fit(env)
             self.schedule._env_max = self.schedule.max_force  # the residual arithmetic works in its units
         return self

@@ -33,3 +33,20 @@ def test_runs_on_a_test_line_and_beats_passive():
     assert np.array_equal(a["command_N"], b["command_N"])  # deterministic
     assert a["metrics"]["std_N"] < 0.8 * passive["std_N"], (a["metrics"]["std_N"], passive["std_N"])
     assert a["metrics"]["loss_pct"] == 0.0
+
+
+def test_on_a_catenary_env_its_schedule_is_refitted_there():
+    """The line schedule's tables belong to the realistic line's catenary: on the EN 50318
+    catenary env, fit() refits them on that env's training draws (the policy kept), which
+    makes the controller better than passive there; on the line env nothing is refitted."""
+    ctrl = make_controller("pretrained-line")
+    kw = {k: v for k, v in ctrl.env_options().items() if k in ("preview_m", "section_progress", "span_length")}
+    env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, **kw)
+    shipped = ctrl.schedule
+    ctrl.fit(env, seed=1000)
+    assert ctrl.schedule is not shipped and list(ctrl.schedule.speeds) == [300.0]
+    passive = run_episode(env, PassiveController(), 1_000_000)["metrics"]["std_N"]
+    assert run_episode(env, ctrl, 1_000_000)["metrics"]["std_N"] < 0.9 * passive
+    line_env = gym.make(LINE, **dict(ctrl.env_options(), episode_m=100.0, line_length_m=2000.0, run_in_m=50.0))
+    ctrl.fit(line_env)
+    assert ctrl.schedule is shipped
