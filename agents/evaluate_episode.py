@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpvt_env.envs import is_line_env
+
 
 def run_episode(env, controller, seed: int, options: dict | None = None) -> dict:
     """Returns ``{"metrics", "actuator_force_N", "command_N", "dt", "reward", "clipped", ...}`` of one
@@ -24,7 +26,7 @@ def run_episode(env, controller, seed: int, options: dict | None = None) -> dict
         raise InputError("final_metrics: an evaluation needs the episode's final metrics (final_metrics=True)"
                          + (f"; {info['failure']}" if "failure" in info else ""))
     u = env.unwrapped
-    if hasattr(u, "episode_trace"):  # the line env
+    if is_line_env(u):
         tr = u.episode_trace()
         force, x, dt, section = tr["contact_force_N"], tr["x_m"], tr["dt"], tr["section"]
     else:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cpvt_env import LINE_ENV_ID
+
 from .base import PassiveController
 from .feedforward import FeedforwardController
 from .pid import PIDController
@@ -13,9 +15,6 @@ from .sb3 import SB3Controller
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
 # the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedule
 PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "model.policy.pt"
-
-
-LINE_ENV = "cpvt_env/ActivePantographLine-v0"
 
 
 def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = None):
@@ -29,7 +28,7 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
     takes the gains searched on training lines (Kp 0.2, Kd 0.025 s)."""
     if name == "passive":
         return PassiveController()
-    on_line = env_id == LINE_ENV
+    on_line = env_id == LINE_ENV_ID
     if name == "pid":
         # on lines the gains of the search on training lines (studies/pid_search_line.py, docs/control.md):
         # the best sigma among gains at least 4x below the Kp where the loop degrades (1.6)

@@ -18,6 +18,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from cpvt_env.envs import is_line_env
+
 from .line_schedule import LineFeedforwardSchedule, load_schedule
 
 
@@ -85,7 +87,7 @@ def _check_schedule(schedule, env) -> None:
                              f"has {u.actuator['max_force_N']:g} N")
         schedule.fit(env)  # checks the layout; the command saturates at this env's limit
         return
-    if not hasattr(u, "cat_cfg"):
+    if is_line_env(env):
         raise ValueError("a catenary-env feedforward schedule (one span length) on the line env: fit a "
                          "LineFeedforwardSchedule (agents/line_schedule.py) for lines")
     span_m = u.cat_cfg["spans"]["length_m"]

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cpvt_env.envs import is_line_env
 from cpvt_env.errors import InputError
 
 from .base import Controller
@@ -140,7 +141,7 @@ class SB3Controller(Controller):
         if self.schedule is not None and hasattr(self.schedule, "span_index"):
             if not hasattr(self, "_line_schedule"):
                 self._line_schedule = self.schedule  # the shipped one
-            on_line = hasattr(env.unwrapped, "line_cfg")
+            on_line = is_line_env(env)
             self.schedule = self._line_schedule if on_line else self._line_schedule.refit(env, seed)
             self.schedule.fit(env)
             self.schedule._env_max = self.schedule.max_force  # the residual arithmetic works in its units

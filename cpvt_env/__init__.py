@@ -31,6 +31,9 @@ def _bare_id_maker(name: str, cls_name: str):
     return make
 
 
+LINE_ENV_ID = "cpvt_env/ActivePantographLine-v0"  # the id of the env along generated lines
+
+
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
@@ -43,8 +46,8 @@ def _register_envs() -> None:
             register(id=f"cpvt_env/{name}", entry_point=f"cpvt_env.envs:{cls}", vector_entry_point=vec)
         if name not in registry:
             register(id=name, entry_point=_bare_id_maker(name, cls), vector_entry_point=vec)
-    if "cpvt_env/ActivePantographLine-v0" not in registry:  # along generated lines (no native vector env yet)
-        register(id="cpvt_env/ActivePantographLine-v0", entry_point="cpvt_env.envs.line_env:ActivePantographLineEnv")
+    if LINE_ENV_ID not in registry:  # along generated lines (no native vector env yet)
+        register(id=LINE_ENV_ID, entry_point="cpvt_env.envs.line_env:ActivePantographLineEnv")
 
 
 _register_envs()

@@ -45,14 +45,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import cpvt_env
+from cpvt_env import LINE_ENV_ID
 from cpvt_env.config import config_root, read_yaml_file
 from cpvt_env.errors import ConfigError, InputError
 from cpvt_env.io import csv_text, savefig, write_json, write_text
 
 TEST_SEEDS = range(1_000_000, 2_000_000)  # episode seeds reserved for scoring; training refuses them
 CASE_KEYS = {"name", "env", "speeds_kmh", "actuator", "env_kwargs", "episodes", "track_classes", "pantograph"}
-LINE_ENV = "cpvt_env/ActivePantographLine-v0"
-ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0", LINE_ENV)
+ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0", LINE_ENV_ID)
 # env options that do not change a passive episode's physics (observation, reward, actuator, bookkeeping)
 NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", "actuator_stage", "control_hz",
                "target_force_N", "reward_weights", "reward_filter_hz", "preview_m", "section_progress",
@@ -100,8 +100,8 @@ def load_suite(name_or_path: str) -> dict:
             raise ConfigError(f"{where}.name must be a non-empty text, got {c['name']!r}")
         if c["env"] not in ENV_IDS:
             raise ConfigError(f"{where}.env must be one of {', '.join(ENV_IDS)}, got {c['env']!r}")
-        if c["env"] != LINE_ENV and isinstance(c.get("env_kwargs"), dict) and c["env_kwargs"].get("line") is not None:
-            raise ConfigError(f"{where}.env_kwargs.line: line cases name env {LINE_ENV} (the scorecard runs test "
+        if c["env"] != LINE_ENV_ID and isinstance(c.get("env_kwargs"), dict) and c["env_kwargs"].get("line") is not None:
+            raise ConfigError(f"{where}.env_kwargs.line: line cases name env {LINE_ENV_ID} (the scorecard runs test "
                               "lines there)")
         sp = c["speeds_kmh"]
         if not isinstance(sp, list) or not sp or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -141,7 +141,7 @@ def controller_options(ctrl, env_id: str) -> dict:
     trained on lines keeps its observation options (preview, span length, progress) on the
     catenary envs, without the line env's own options."""
     kw = dict(ctrl.env_options())
-    return kw if env_id == LINE_ENV else {k: v for k, v in kw.items() if k not in LINE_ONLY}
+    return kw if env_id == LINE_ENV_ID else {k: v for k, v in kw.items() if k not in LINE_ONLY}
 
 
 def _case_options(case: dict) -> dict:
@@ -187,22 +187,20 @@ def _passive_env(env_id: str, kw: dict, speed: float, cls):
 
 def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
     u = env.unwrapped
-    if env_id == LINE_ENV:  # the line config's content (its tolerances and streams), not its name
-        line = {k: v for k, v in u.line_cfg.items() if k != "_source"}  # content, not where it was read from
-        opts = {k: v for k, v in phys.items() if k != "line"}  # the line by its content (below), not its name
-        blob = json.dumps({"env": env_id, "options": opts, "line": line, "pantograph": u.pan_cfg,
-                           "simulation": u.sim_cfg, "speed": speed, "line_seed": seed, "seed": seed,
-                           "version": cpvt_env.__version__, "code": _code_fingerprint()}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:32]
-    vt = {}
-    if u.vehicle is not None:  # the coupled model: the vehicle and track configs' contents too
-        from cpvt_env.config import load_config
+    common = {"env": env_id, "pantograph": u.pan_cfg, "simulation": u.sim_cfg, "speed": speed, "seed": seed,
+              "version": cpvt_env.__version__, "code": _code_fingerprint()}
+    if env_id == LINE_ENV_ID:  # the line by its content (tolerances, streams), not its name or where it was read
+        model = {"options": {k: v for k, v in phys.items() if k != "line"}, "line_seed": seed,
+                 "line": {k: v for k, v in u.line_cfg.items() if k != "_source"}}
+    else:
+        vt = {}
+        if u.vehicle is not None:  # the coupled model: the vehicle and track configs' contents too
+            from cpvt_env.config import load_config
 
-        vt = {"vehicle": u.vehicle if isinstance(u.vehicle, dict) else load_config("vehicle", u.vehicle),
-              "track": u.track if isinstance(u.track, dict) else load_config("track", u.track)}
-    blob = json.dumps({"env": env_id, "options": phys, "catenary": u.cat_cfg, "pantograph": u.pan_cfg,
-                       "simulation": u.sim_cfg, **vt, "speed": speed, "class": cls, "seed": seed,
-                       "version": cpvt_env.__version__, "code": _code_fingerprint()}, sort_keys=True, default=str)
+            vt = {"vehicle": u.vehicle if isinstance(u.vehicle, dict) else load_config("vehicle", u.vehicle),
+                  "track": u.track if isinstance(u.track, dict) else load_config("track", u.track)}
+        model = {"options": phys, "catenary": u.cat_cfg, **vt, "class": cls}
+    blob = json.dumps(dict(common, **model), sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
@@ -244,7 +242,7 @@ def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
 
 def _reset_options(env_id: str, seed: int, speed: float) -> dict | None:
     """The reset options of a scored episode: on the line env, the line of ``seed`` at ``speed``."""
-    return {"line_seed": int(seed), "speed_kmh": float(speed)} if env_id == LINE_ENV else None
+    return {"line_seed": int(seed), "speed_kmh": float(speed)} if env_id == LINE_ENV_ID else None
 
 
 def _score(case: dict, speed: float, cls, seeds: list, pas: list, con: list, line_seed=None) -> dict:
@@ -252,7 +250,7 @@ def _score(case: dict, speed: float, cls, seeds: list, pas: list, con: list, lin
     mean = lambda xs, k: float(np.mean([x[k] for x in xs]))  # noqa: E731
     pstd, cstd = mean(pas, "std_N"), mean(con, "std_N")
     kw = case.get("env_kwargs") or {}
-    line = kw.get("line", "realistic") if case["env"] == LINE_ENV else kw.get("catenary", "en50318")
+    line = kw.get("line", "realistic") if case["env"] == LINE_ENV_ID else kw.get("catenary", "en50318")
     return {
         "case": case["name"], "line": line, "line_seed": line_seed,
         "seeds": list(seeds), "speed_kmh": speed, "track_class": cls, "actuator": case.get("actuator", "default"),
@@ -295,11 +293,11 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
             con.append(_episode_figures(ep))
             if i == 0:
                 trace = {"x_m": ep["x_m"].tolist(), "force_N": ep["raw_force_N"].tolist(), "section": list(ep["section"])}
-                if env_id == LINE_ENV:  # the overlaps, shaded in the report's force trace
+                if env_id == LINE_ENV_ID:  # the overlaps, shaded in the report's force trace
                     trace["overlaps_m"] = [[a, b] for a, b, _ in env.unwrapped.line.overlaps]
                     trace["line_seed"] = int(s)
         env.close()
-    if env_id == LINE_ENV:
+    if env_id == LINE_ENV_ID:
         return [_score(case, speed, cls, [s], [p], [c], int(s)) for s, p, c in zip(seeds, pas, con)], trace
     return [_score(case, speed, cls, seeds, pas, con)], trace
 

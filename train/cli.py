@@ -203,6 +203,7 @@ def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
     speed against the catenary's wave speed, before any row runs."""
     import gymnasium as gym
 
+    from cpvt_env.envs import is_line_env
     from cpvt_env.simulation import check_speed
 
     with warnings.catch_warnings():
@@ -213,10 +214,11 @@ def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
             raise InputError(f"--env-kwargs/--actuator/--catenary/--speeds: {exc}") from None
         except (ValueError, TypeError) as exc:
             raise InputError(f"--env-kwargs/--actuator/--catenary: {str(exc).splitlines()[0]}") from None
-        cat = getattr(env.unwrapped, "cat_cfg", None)  # the line env checks each line's wave speed at reset
-        env.close()
-        if cat is None:
+        if is_line_env(env):  # the line env checks each line's wave speed at reset
+            env.close()
             return
+        cat = env.unwrapped.cat_cfg
+        env.close()
         for v in speeds:
             try:
                 check_speed(cat, float(v), warn=False)

@@ -51,6 +51,7 @@ import numpy as np
 import yaml
 
 import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_env import LINE_ENV_ID
 from cpvt_env.errors import ConfigError, CpvtError, InputError
 from cpvt_train.config import load_train_config
 from cpvt_env.io import atomic_path, prepare_out_dir, torch_save, write_json, write_npz, write_text
@@ -59,7 +60,6 @@ ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
 # env ids BatchedVecEnv runs (value: its cpvt flag)
 BATCHED_IDS = {"cpvt_env/ActivePantograph-v0": False, "cpvt_env/ActivePantographCPVT-v0": True}
-LINE_ENV_ID = "cpvt_env/ActivePantographLine-v0"  # residual configs there fit a LineFeedforwardSchedule
 
 
 SCHEDULE_FILE = "feedforward_schedule.npz"
@@ -80,15 +80,16 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
           if k not in ("speed_kmh", "catenary_perturbation", "position_error_m", "odometry_error_pct",
                        "actuator_ranges")}
     kw["final_metrics"] = False
-    if cfg["env_id"] == LINE_ENV_ID:
-        FeedforwardSchedule = LineFeedforwardSchedule  # noqa: N806 - the same interface on lines
+    schedule_cls = FeedforwardSchedule
+    if cfg["env_id"] == LINE_ENV_ID:  # the line-indexed tables, the same interface
+        schedule_cls = LineFeedforwardSchedule
         kw["span_length"] = True
 
     def report(i, n, speed, sigma):
         if progress:
             print(f"feedforward schedule {i}/{n}: {speed:g} km/h, raw sigma {sigma:.2f} N in the last pass", flush=True)
 
-    sched = FeedforwardSchedule.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kw), res["speeds_kmh"],
+    sched = schedule_cls.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kw), res["speeds_kmh"],
                                          seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
     with atomic_path(path, ".npz") as tmp:
         sched.save(tmp)

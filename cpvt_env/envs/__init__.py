@@ -5,8 +5,15 @@ from .observation import ObservationLayout
 from .vector import ActivePantographVectorEnv
 
 __all__ = ["ACTUATOR_PRESETS", "ActivePantographEnv", "ActivePantographCPVTEnv", "ActivePantographVectorEnv",
-           "ObservationLayout", "make_active_pantograph", "make_active_pantograph_cpvt", "make_vector_env",
-           "make_vector_env_cpvt"]
+           "ObservationLayout", "is_line_env", "make_active_pantograph", "make_active_pantograph_cpvt",
+           "make_vector_env", "make_vector_env_cpvt"]
+
+
+def is_line_env(env) -> bool:
+    """Whether ``env`` (or the env it wraps) runs along a generated line (``ActivePantographLineEnv``)."""
+    from .line_env import ActivePantographLineEnv
+
+    return isinstance(getattr(env, "unwrapped", env), ActivePantographLineEnv)
 
 
 def make_active_pantograph(line=None, **kwargs):

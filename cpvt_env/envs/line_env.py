@@ -50,7 +50,8 @@ option                        default             meaning
 ``actuator_ranges`` randomises the actuator per episode (domain randomisation for
 training): each named setting is drawn uniformly from its ``[low, high]`` (s, s, N),
 the others keep the preset's values; ``max_force_N`` stays the preset's (the
-observation and action scale). ``info["actuator"]`` gives the episode's draw.
+observation and action scale). The reset's ``info["actuator"]`` gives the episode's
+draw (the delay rounded to whole physics steps, as applied).
 
 Measured position (odometry between balises). The train knows its position from an
 odometer that is reset at balises every ``balise_spacing_m``: at the balise at
@@ -271,7 +272,7 @@ class ActivePantographLineEnv(gym.Env):
         self._noise, self._noise_pos = np.zeros(0), 0
         self._clipped, self._cmd_hist, self._forces = 0, [], []
         self.section = None
-        return self._obs(), self._info({})
+        return self._obs(), dict(self._info({}), actuator=dict(self.actuator))  # the episode's actuator draw
 
     def _odometry_start(self, x0: float) -> None:
         """Balises from ``x0`` to the end of the line, and every balise's errors, drawn now from a
@@ -349,7 +350,7 @@ class ActivePantographLineEnv(gym.Env):
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
                 "x_m": self.sim.measurements(0).x_m, "actuator_force_N": self.sim.actuator_force(0),
-                "action_clipped": self._clipped, "actuator": dict(self.actuator)}
+                "action_clipped": self._clipped}
 
     def step(self, action):
         if self.sim is None or self._done:
