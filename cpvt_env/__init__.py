@@ -46,8 +46,9 @@ def _register_envs() -> None:
             register(id=f"cpvt_env/{name}", entry_point=f"cpvt_env.envs:{cls}", vector_entry_point=vec)
         if name not in registry:
             register(id=name, entry_point=_bare_id_maker(name, cls), vector_entry_point=vec)
-    if LINE_ENV_ID not in registry:  # along generated lines (no native vector env yet)
-        register(id=LINE_ENV_ID, entry_point="cpvt_env.envs.line_env:ActivePantographLineEnv")
+    if LINE_ENV_ID not in registry:  # along generated lines
+        register(id=LINE_ENV_ID, entry_point="cpvt_env.envs.line_env:ActivePantographLineEnv",
+                 vector_entry_point="cpvt_env.envs:make_vector_env_line")
 
 
 _register_envs()

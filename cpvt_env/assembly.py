@@ -86,17 +86,18 @@ def _element_matrices(wire: BeamWire, h_all: np.ndarray):
 
 
 def assemble_beams(x: np.ndarray, wires: list[BeamWire]):
-    """COO triplets ``(rows, cols, k_values, m_values)`` of the beams' stiffness and mass."""
+    """COO triplets ``(rows, cols, k_values, m_values)`` of the beams' stiffness and mass:
+    element after element, wire after wire, each element's 4 x 4 entries row by row."""
     rows, cols, kv, mv = [], [], [], []
     for wire in wires:
         n = len(wire.dofs)
         h_all = np.diff(x[wire.first:wire.first + n])
-        for d, (ke, me) in zip(wire.element_dofs(), _element_matrices(wire, h_all)):
-            rr, cc = np.meshgrid(d, d, indexing="ij")
-            rows.append(rr.ravel())
-            cols.append(cc.ravel())
-            kv.append(ke.ravel())
-            mv.append(me.ravel())
+        E = wire.element_dofs()  # (n_el, 4)
+        km = _element_matrices(wire, h_all)
+        rows.append(np.repeat(E, 4, axis=1).ravel())
+        cols.append(np.tile(E, (1, 4)).ravel())
+        kv.append(np.array([k for k, _ in km]).ravel())
+        mv.append(np.array([m for _, m in km]).ravel())
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(kv), np.concatenate(mv)
 
 

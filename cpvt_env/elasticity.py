@@ -16,16 +16,88 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit
 
 from .errors import InputError
 
 
-FLEX_BLOCK = 32  # right-hand sides per solve: wide dense blocks are slow (memory) and load-sensitive (threads)
+FLEX_BLOCK = 32  # right-hand sides per solve of the sparse-LU reference: wide dense blocks are slow
 
 
 def flexibility(cat, xs) -> np.ndarray:
     """Static uplift (m) of the contact wire at each position ``xs`` (m) per newton of
-    upward force there, from ``cat.K`` (pinned DOFs held at zero)."""
+    upward force there, from ``cat.K`` (pinned DOFs held at zero).
+
+    The flexibility at ``x`` is ``N^T Z N`` with ``N`` the contact wire's Hermite weights on
+    the four DOFs of the element at ``x`` and ``Z = K^-1``. Those four DOFs are coupled by
+    the element's stiffness, so every entry of ``Z`` needed lies within ``K``'s band: one
+    banded Cholesky factorisation and the band of ``Z`` by selected inversion
+    (:func:`banded_inverse_band`, O(n b^2)) give every position at once, in place of one
+    solve per position (:func:`flexibility_lu`, the reference; equal to rounding, tested)."""
+    import scipy.linalg as sla
+
+    from .fem import bandwidth, to_banded
+
+    xs = np.atleast_1d(np.asarray(xs, dtype=float))
+    K = sp.csr_matrix(cat.K)
+    fixed = np.asarray(cat.fixed_dofs, dtype=np.int64)
+    b = max(int(bandwidth(K)), 1)
+    Kb = to_banded(K, b)
+    for d in range(1, b + 1):  # pinned DOFs decoupled (held at zero): their rows and columns dropped
+        Kb[d, fixed[fixed < Kb.shape[1] - d]] = 0.0
+        lo = fixed[fixed >= d] - d
+        Kb[d, lo] = 0.0
+    Kb[0, fixed] = 1.0
+    Lb = sla.cholesky_banded(Kb, lower=True)
+    Zb = banded_inverse_band(Lb)
+    free = np.ones(K.shape[0], bool)
+    free[fixed] = False
+    out = np.empty(len(xs))
+    for j, x in enumerate(xs):
+        dofs, N = cat.shape_at(float(x))
+        N = np.where(free[dofs], N, 0.0)
+        tot = 0.0
+        for p in range(len(dofs)):
+            for q in range(len(dofs)):
+                lo_, hi_ = (dofs[p], dofs[q]) if dofs[p] <= dofs[q] else (dofs[q], dofs[p])
+                tot += N[p] * N[q] * Zb[hi_ - lo_, lo_]
+        out[j] = tot
+    return out
+
+
+@njit(cache=True)
+def banded_inverse_band(Lb):
+    """The band of ``Z = A^-1`` from the banded Cholesky factor of a symmetric positive
+    definite ``A`` (lower storage ``Lb[d, i] = L[i+d, i]``, half bandwidth ``b = Lb.shape[0]-1``):
+    ``Zb[d, i] = Z[i+d, i]`` for ``d <= b``. Selected inversion (Takahashi's recurrence) on
+    the unit form ``A = U D U^T``: from the last row up, ``Z[j, i] = -sum_k U[k, i] Z[k, j]``
+    (``i < j <= i+b``) and ``Z[i, i] = 1/D_i - sum_k U[k, i] Z[k, i]`` over ``i < k <= i+b``;
+    every ``Z`` entry it reads lies within the band."""
+    bp1, n = Lb.shape
+    b = bp1 - 1
+    Zb = np.zeros((bp1, n))
+    u = np.zeros(bp1)
+    for i in range(n - 1, -1, -1):
+        m = min(b, n - 1 - i)
+        for d in range(1, m + 1):
+            u[d] = Lb[d, i] / Lb[0, i]
+        for dj in range(1, m + 1):  # Z[i+dj, i]
+            j = i + dj
+            acc = 0.0
+            for dk in range(1, m + 1):
+                k = i + dk
+                acc += u[dk] * (Zb[k - j, j] if k >= j else Zb[j - k, k])
+            Zb[dj, i] = -acc
+        acc = 0.0
+        for dk in range(1, m + 1):
+            acc += u[dk] * Zb[dk, i]
+        Zb[0, i] = 1.0 / (Lb[0, i] * Lb[0, i]) - acc
+    return Zb
+
+
+def flexibility_lu(cat, xs) -> np.ndarray:
+    """:func:`flexibility` by one sparse-LU solve per position (in blocks of ``FLEX_BLOCK``):
+    the reference the banded selected inversion is tested against."""
     xs = np.atleast_1d(np.asarray(xs, dtype=float))
     shapes = [cat.shape_at(float(x)) for x in xs]
     lu = spla.splu(sp.csc_matrix(cat.K))  # one factorisation; the right-hand sides in blocks (dense n x block)

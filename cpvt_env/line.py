@@ -867,8 +867,8 @@ def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) ->
     """Static elasticity (mm/N: the contact wire's uplift per newton of upward force) along
     each tension section, from the section's own FE model
     (:func:`~cpvt_env.catenary.build_catenary_layout` meshed at ``element_length_m``) and
-    :func:`cpvt_env.elasticity.flexibility` (one sparse factorisation of the section's ``K``,
-    the right-hand sides solved in blocks of 32). Positions every ``step_m`` (about; evenly
+    :func:`cpvt_env.elasticity.flexibility` (one banded factorisation of the section's ``K``
+    and the band of its inverse by selected inversion). Positions every ``step_m`` (about; evenly
     spaced) from the section's second support to its last but one: the first and the last
     span (at the anchors) are skipped.
 
@@ -904,7 +904,7 @@ def line_elasticity(line: Line, element_length_m: float, step_m: float = 1.0) ->
         a, b = (float(X[1]), float(X[-2])) if len(X) > 3 else (float(X[0]), float(X[-1]))
         xs = np.linspace(a, b, max(int(math.ceil((b - a) / step_m - 1e-9)), 2) + 1)
         cat = build_catenary_layout(sec, element_length_m)
-        e = flexibility(cat, xs) * 1e3  # mm/N (one factorisation, right-hand sides in blocks)
+        e = flexibility(cat, xs) * 1e3  # mm/N
         r0 = crossings[k - 1] if k > 0 else -np.inf
         r1 = crossings[k] if k < len(crossings) else np.inf
         run = (xs >= r0) & (xs <= r1)

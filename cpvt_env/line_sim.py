@@ -337,6 +337,7 @@ class LineSimulation:
         self._static_up = self.S.up.copy()
         self._event_list = list(self._events())
         self._run = None  # the typed list for the compiled driver, rebuilt when the stack changes
+        self.stack_version = 0  # counts the stack changes (a Batch refreshes its run tuple on a change)
         self._ctl = np.zeros((1, 3), np.int64)
         self.wall_s = time.perf_counter() - t_start
 
@@ -705,36 +706,68 @@ class LineSimulation:
         steps done. The stack of sections changes between steps when due."""
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
             raise InputError(f"n_steps must be a whole number >= 0, got {n_steps!r}")
-        t0 = time.perf_counter()
+        if self.failed:
+            self._raise_failure()
         goal = min(self.total_steps, self.steps_done + int(n_steps))
-        v_dt = self.speed_ms * self.dt
         start = self.steps_done
         ctl = self._ctl
         while self.steps_done < goal:
-            x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
-            ev = self._event_list
-            while ev and ev[0] <= x_now:
-                ev.pop(0)
-                new = self._active_at(x_now)
-                wins = self._windows_at(x_now, new)
-                if new != self.active or wins != self.windows:
-                    self._restack(new, wins)
-                    self._run = None
-            target = goal if not ev else min(goal, self.steps_done + max(1, math.ceil((ev[0] - x_now) / v_dt)))
+            chunk = self._chunk_limit(goal - self.steps_done)
             if self._run is None:
-                tup = ((self.D,), (self.S,), (self.hist,), self.actuators, self.links)
+                tup = self.run_tuple()
                 check_run(*tup, rows=self.total_steps + 1)
                 self._run = new_run_list(tup)
-            chunk = target - self.steps_done
             ctl[0, C_NSTEPS], ctl[0, C_HOFF] = chunk, self.steps_done
+            t0 = time.perf_counter()
             advance_runs(self._run, ctl)
-            done = int(ctl[0, C_DONE])
-            self.steps_done += done
-            if done < chunk:
-                self.wall_s += time.perf_counter() - t0
-                self._raise_failure()
-        self.wall_s += time.perf_counter() - t0
+            self.wall_s += time.perf_counter() - t0
+            self._after(int(ctl[0, C_DONE]))
         return self.steps_done - start
+
+    # ------------------------------------------------------------------ the Batch protocol
+    # (cpvt_env.simulation.Batch advances line runs side by side, each with this arithmetic)
+    @property
+    def batch_kind(self) -> tuple:
+        """What the runs of one :class:`~cpvt_env.simulation.Batch` must share: one subsystem."""
+        return ("LineSimulation", 1)
+
+    @property
+    def failed(self) -> bool:
+        """Whether a step failed (the run cannot go on)."""
+        return int(self.S.ist[I_STATUS]) != 0
+
+    def run_tuple(self) -> tuple:
+        """``(Ds, Ss, Hs, A, L)`` of the current stack, as :func:`~cpvt_env.kernel.advance_run`
+        takes them (a new tuple after every stack change: see ``stack_version``)."""
+        return ((self.D,), (self.S,), (self.hist,), self.actuators, self.links)
+
+    def _chunk_limit(self, n: int) -> int:
+        """Change the stack when due here (builds timed into ``wall_s``); returns the steps the
+        compiled driver may take before the next change, at most ``n``."""
+        t0 = time.perf_counter()
+        x_now = self.x0 + self.speed_ms * self.S.fs[F_T]
+        ev = self._event_list
+        while ev and ev[0] <= x_now:
+            ev.pop(0)
+            new = self._active_at(x_now)
+            wins = self._windows_at(x_now, new)
+            if new != self.active or wins != self.windows:
+                self._restack(new, wins)
+                self._run = None
+                self.stack_version += 1
+        self.wall_s += time.perf_counter() - t0
+        if not ev:
+            return n
+        return min(n, max(1, math.ceil((ev[0] - x_now) / (self.speed_ms * self.dt))))
+
+    def _after_chunk(self, done: int) -> None:
+        """Nothing to do between chunks beyond :meth:`_chunk_limit`'s stack changes."""
+
+    def _after(self, done: int) -> None:
+        """Book ``done`` steps and raise the SimulationError of a failed step."""
+        self.steps_done += done
+        if self.failed:
+            self._raise_failure()
 
     def check_analysable(self) -> None:
         """Refuse (one line) a run whose pantographs would not all cover a run-in, ``MIN_ANALYSIS_SPANS``

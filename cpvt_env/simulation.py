@@ -225,6 +225,13 @@ class Stepper:
     def t(self) -> float:
         return float(self.state.fs[F_T])
 
+    stack_version = 0  # a run's tuple never changes (a LineSimulation's does, when its stack does)
+
+    @property
+    def batch_kind(self) -> tuple:
+        """What the runs of one :class:`Batch` must share (subsystem kinds and contacts)."""
+        return (type(self).__name__, len(self.systems), tuple(len(d.c_dof) for d in self.data))
+
     def run_tuple(self) -> tuple:
         """``(Ds, Ss, Hs, A, L)`` as :func:`~cpvt_env.kernel.advance_run` takes them."""
         return (tuple(self.data), tuple(self.states), tuple(self.hists), self.actuators, self.links)
@@ -420,7 +427,7 @@ class Batch:
             raise InputError("a batch needs at least one run")
         if len({id(r) for r in runs}) != len(runs):
             raise InputError("a batch holds each run once (the same run twice would be advanced by two threads)")
-        kinds = {(type(r).__name__, len(r.systems), tuple(len(d.c_dof) for d in r.data)) for r in runs}
+        kinds = {r.batch_kind for r in runs}
         if len(kinds) > 1:
             raise InputError(f"a batch holds runs of one structure (subsystems and contacts alike), got {sorted(kinds)}")
         self.runs = list(runs)
@@ -433,6 +440,7 @@ class Batch:
             else:
                 append_run(lst, tup)
         self._list = lst
+        self._versions = [r.stack_version for r in self.runs]
         self._ctl = np.zeros((len(runs), 3), np.int64)
 
     def __len__(self) -> int:
@@ -452,6 +460,7 @@ class Batch:
         check_run(*tup, rows=run.total_steps)
         set_run(self._list, i, tup)
         self.runs[i] = run
+        self._versions[i] = run.stack_version
 
     def advance(self, n_steps) -> np.ndarray:
         """Advance run ``i`` by ``n_steps[i]`` (an int: all alike; fewer at a run's end). Returns the
@@ -473,6 +482,8 @@ class Batch:
             for i, r in enumerate(self.runs):
                 ctl[i, C_NSTEPS] = r._chunk_limit(int(left[i])) if left[i] > 0 else 0
                 ctl[i, C_HOFF] = r.steps_done
+                if r.stack_version != self._versions[i]:  # a line run moved onto a new stack
+                    self.replace(i, r)
             asked = ctl[:, C_NSTEPS].copy()
             t0 = time.perf_counter()
             (advance_runs_parallel if len(self.runs) > 1 else advance_runs)(self._list, ctl)

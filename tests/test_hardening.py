@@ -69,13 +69,18 @@ def test_crafted_pickle_is_refused_without_the_flag_and_no_code_runs(tmp_path, c
 def test_shipped_model_loads_without_pickle_and_acts_bit_identically():
     """The safe form of the shipped controller gives, on 500 observations (two episodes and
     perturbed copies), the actions the pickled SB3 model and vecnormalize.pkl gave
-    (tests/data/pretrained_reference_actions.npz, written from them at the conversion)."""
+    (tests/data/pretrained_reference_actions.npz, written from them at the conversion), to
+    float32 rounding: bit for bit on the CPU that wrote them, while torch's float32 kernels
+    for another instruction set (AVX2 against AVX-512) round differently, by up to 4.6e-7
+    measured on an AMD EPYC without AVX-512. A wrong weight or normalisation statistic moves
+    the actions by orders of magnitude more than the 1e-5 allowed."""
     from cpvt_agents import make_controller
 
     ref = np.load(ROOT / "tests" / "data" / "pretrained_reference_actions.npz")
     ctrl = make_controller("pretrained")
     got = np.array([ctrl.predict(o) for o in ref["obs"]])
-    assert got.dtype == ref["actions"].dtype and np.array_equal(got.view(np.uint32), ref["actions"].view(np.uint32))
+    assert got.dtype == ref["actions"].dtype and got.shape == ref["actions"].shape
+    assert np.abs(got - ref["actions"]).max() <= 1e-5
     # and no .zip or .pkl is needed: the controller was built from .pt / .json / .npz only
     assert not list(SHIPPED.glob("*.zip")) and not list(SHIPPED.glob("*.pkl"))
 

@@ -237,8 +237,8 @@ def test_actuator_ranges_draw_per_episode():
 
 def test_catenary_env_id_takes_a_line_option():
     """cpvt_env/ActivePantograph-v0 with ``line`` is the line env (episode_km, line_seed: a
-    training line); without it the catenary env as before; the CPVT id and the native vector
-    env refuse ``line`` in one line."""
+    training line); without it the catenary env as before; the CPVT id refuses ``line`` in one
+    line; the native vector env batches line envs."""
     env = gym.make("cpvt_env/ActivePantograph-v0", line="ideal", line_length_m=1200.0, episode_km=0.12,
                    run_in_m=60.0, line_seed=3)
     u = env.unwrapped
@@ -258,5 +258,6 @@ def test_catenary_env_id_takes_a_line_option():
         assert "\n" not in str(e.value)
     with pytest.raises(ValueError, match="CPVT env"):
         gym.make("cpvt_env/ActivePantographCPVT-v0", line="ideal")
-    with pytest.raises(ValueError, match="native vector env"):
-        gym.make_vec("cpvt_env/ActivePantograph-v0", 2, vectorization_mode="vector_entry_point", line="ideal")
+    venv = gym.make_vec("cpvt_env/ActivePantograph-v0", 2, vectorization_mode="vector_entry_point", line="ideal",
+                        line_length_m=1200.0)
+    assert all(isinstance(e, ActivePantographLineEnv) for e in venv.unwrapped.envs)  # the line env's, batched

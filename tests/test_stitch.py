@@ -12,7 +12,7 @@ import pytest
 from cpvt_env.catenary import (build_catenary, build_catenary_layout, layout_from_config, static_check,
                                without_stitch)
 from cpvt_env.config import load_config, validate_config
-from cpvt_env.elasticity import elasticity, flexibility
+from cpvt_env.elasticity import banded_inverse_band, elasticity, flexibility, flexibility_lu
 from cpvt_env.errors import ConfigError
 from cpvt_env.fem import bandwidth
 from cpvt_env.layout import CatenaryLayout
@@ -154,6 +154,37 @@ def test_elasticity_of_a_tensioned_beam_is_the_analytic_one():
     assert np.abs(e / exact - 1).max() < 1e-4
     string = a * (L - a) / (T * L)
     assert np.all(e < string) and np.all(string - e < 1.0 / (2 * k * T) * 1.001)
+
+
+def test_band_of_the_inverse_by_selected_inversion_is_the_dense_inverse_s():
+    """Takahashi's recurrence on a random symmetric positive definite banded matrix (half
+    bandwidth 3, 40 rows) against numpy's dense inverse, on every entry of the band."""
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(7)
+    n, b = 40, 3
+    A = np.zeros((n, n))
+    for d in range(1, b + 1):
+        v = rng.normal(size=n - d)
+        A += np.diag(v, d) + np.diag(v, -d)
+    A += np.diag(2.0 * b + 1.0 + rng.uniform(size=n))  # diagonally dominant: positive definite
+    Ab = np.array([np.concatenate([np.diag(A, -d), np.zeros(d)]) for d in range(b + 1)])
+    Zb = banded_inverse_band(sla.cholesky_banded(Ab, lower=True))
+    Z = np.linalg.inv(A)
+    for d in range(b + 1):
+        assert np.allclose(Zb[d, :n - d], np.diag(Z, -d), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["en50318", "re330_like"])
+def test_banded_flexibility_equals_one_sparse_solve_per_position(name):
+    """The band of K^-1 (selected inversion) gives the sparse-LU solves' flexibility, at
+    nodes, between them and next to the anchors (pinned DOFs), to rounding."""
+    cat = build_catenary(load_config("catenary", name), 0.5)
+    X = cat.layout.supports_m
+    xs = np.concatenate([np.linspace(X[0] + 0.01, X[-1] - 0.01, 301), X[1:-1], [X[0] + 0.26]])
+    a, b = flexibility(cat, xs), flexibility_lu(cat, xs)
+    assert np.all(b > 0)
+    assert np.abs(a / b - 1).max() < 1e-10
 
 
 def test_elasticity_from_K_alone_is_symmetric_and_physical():

@@ -58,8 +58,15 @@ from cpvt_env.io import atomic_path, prepare_out_dir, torch_save, write_json, wr
 
 ALGOS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 INFO_KEYS = ("episode_force_std_N",)
-# env ids BatchedVecEnv runs (value: its cpvt flag)
-BATCHED_IDS = {"cpvt_env/ActivePantograph-v0": False, "cpvt_env/ActivePantographCPVT-v0": True}
+BATCHED_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0", LINE_ENV_ID)  # BatchedVecEnv's
+
+
+def _batched_env_class(env_id: str):
+    """The sub-env class of ``BatchedVecEnv`` for ``env_id`` (one of ``BATCHED_IDS``)."""
+    from cpvt_env.envs import ActivePantographCPVTEnv, ActivePantographEnv
+    from cpvt_env.envs.line_env import ActivePantographLineEnv
+
+    return dict(zip(BATCHED_IDS, (ActivePantographEnv, ActivePantographCPVTEnv, ActivePantographLineEnv)))[env_id]
 
 
 SCHEDULE_FILE = "feedforward_schedule.npz"
@@ -114,7 +121,7 @@ def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | N
 
         if env_id not in BATCHED_IDS:
             raise ConfigError(f"vec_env: batched runs {', '.join(BATCHED_IDS)}, not {env_id}")
-        venv = BatchedVecEnv(n, cpvt=BATCHED_IDS[env_id], **kwargs)
+        venv = BatchedVecEnv(n, env_class=_batched_env_class(env_id), **kwargs)
         venv.seed(seed)
         if monitor_dir is not None:
             monitor_dir.mkdir(parents=True, exist_ok=True)
@@ -144,8 +151,6 @@ def _check_before_training(cfg: dict, src: str, resume: str | None):
     hp = cfg["hyperparams"]
     if cfg["env_id"] != LINE_ENV_ID and (cfg.get("env_kwargs") or {}).get("line") is not None:
         raise ConfigError(f"{src}: env_kwargs.line: train on generated lines with the env id {LINE_ENV_ID}")
-    if cfg["env_id"] == LINE_ENV_ID and cfg["vec_env"] == "batched":
-        raise ConfigError(f"{src}: vec_env: batched runs the catenary envs; the line env trains with dummy or subproc")
     noise = None
     if "noise_type" in hp or "noise_std" in hp:
         kind, std = hp.get("noise_type"), hp.get("noise_std", 0.1)

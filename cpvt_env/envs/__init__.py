@@ -6,7 +6,7 @@ from .vector import ActivePantographVectorEnv
 
 __all__ = ["ACTUATOR_PRESETS", "ActivePantographEnv", "ActivePantographCPVTEnv", "ActivePantographVectorEnv",
            "ObservationLayout", "is_line_env", "make_active_pantograph", "make_active_pantograph_cpvt",
-           "make_vector_env", "make_vector_env_cpvt"]
+           "make_vector_env", "make_vector_env_cpvt", "make_vector_env_line"]
 
 
 def is_line_env(env) -> bool:
@@ -14,6 +14,19 @@ def is_line_env(env) -> bool:
     from .line_env import ActivePantographLineEnv
 
     return isinstance(getattr(env, "unwrapped", env), ActivePantographLineEnv)
+
+
+def _line_env_options(kwargs: dict) -> None:
+    """Refuse (one line) an option the line env does not have."""
+    from .line_env import ActivePantographLineEnv
+
+    import inspect
+
+    allowed = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - {"self", "line"}
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        raise ValueError(f"with line=, the line env's options apply: {', '.join(unknown)} is not one of them "
+                         f"(allowed: {', '.join(sorted(allowed))})")
 
 
 def make_active_pantograph(line=None, **kwargs):
@@ -26,13 +39,7 @@ def make_active_pantograph(line=None, **kwargs):
         return ActivePantographEnv(**kwargs)
     from .line_env import ActivePantographLineEnv
 
-    import inspect
-
-    allowed = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - {"self", "line"}
-    unknown = sorted(set(kwargs) - allowed)
-    if unknown:
-        raise ValueError(f"with line=, the line env's options apply: {', '.join(unknown)} is not one of them "
-                         f"(allowed: {', '.join(sorted(allowed))})")
+    _line_env_options(kwargs)
     return ActivePantographLineEnv(line=line, **kwargs)
 
 
@@ -59,14 +66,21 @@ class ActivePantographCPVTEnv(ActivePantographEnv):
         super().__init__(vehicle=vehicle, **kwargs)
 
 
-def make_vector_env(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:
+def make_vector_env(num_envs: int = 1, line=None, **kwargs) -> ActivePantographVectorEnv:
     """Vector entry point of ``cpvt_env/ActivePantograph-v0`` (``gymnasium.make_vec(...,
-    vectorization_mode="vector_entry_point")``)."""
-    if kwargs.get("line") is not None:
-        raise ValueError("line: the native vector env batches the catenary env; for lines use "
-                         "gymnasium.make_vec(..., vectorization_mode='sync' or 'async') or SB3's SubprocVecEnv")
-    kwargs.pop("line", None)
-    return ActivePantographVectorEnv(num_envs, **kwargs)
+    vectorization_mode="vector_entry_point")``); with ``line``, the line env's sub-envs."""
+    if line is None:
+        return ActivePantographVectorEnv(num_envs, **kwargs)
+    _line_env_options(kwargs)
+    return make_vector_env_line(num_envs, line=line, **kwargs)
+
+
+def make_vector_env_line(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:
+    """Vector entry point of ``cpvt_env/ActivePantographLine-v0``: ``num_envs`` line envs whose
+    physics advance in one batched call."""
+    from .line_env import ActivePantographLineEnv
+
+    return ActivePantographVectorEnv(num_envs, env_class=ActivePantographLineEnv, **kwargs)
 
 
 def make_vector_env_cpvt(num_envs: int = 1, **kwargs) -> ActivePantographVectorEnv:

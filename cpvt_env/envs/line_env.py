@@ -225,6 +225,13 @@ class ActivePantographLineEnv(gym.Env):
         return self._lines[seed]
 
     def reset(self, *, seed=None, options=None):
+        run_in = self._reset_begin(seed, options)
+        self.sim.advance(run_in)
+        return self._reset_finish()
+
+    def _reset_begin(self, seed, options) -> int:
+        """First part of :meth:`reset`: draws, the line and the episode's simulation. Returns the
+        run-in steps still to integrate (the vector env integrates them batched)."""
         super().reset(seed=seed)
         opts = dict(options or {})
         unknown = set(opts) - RESET_OPTIONS
@@ -261,17 +268,24 @@ class ActivePantographLineEnv(gym.Env):
                             lag_s=self.actuator["lag_s"])
         self.sim = LineSimulation(line, self.pan_cfg, self.sim_cfg, float(speed),
                                   start_m=x_ctrl - self.run_in_m, actuators=[spec])
-        self.sim.advance(int(round(self.run_in_m / (self.sim.speed_ms * self.dt))))
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
+        self._x_start = x_ctrl - self.run_in_m
+        self._done = True  # until _reset_finish
+        return int(round(self.run_in_m / (self.sim.speed_ms * self.dt)))
+
+    def _reset_finish(self):
+        """Last part of :meth:`reset`, after the run-in: the line database, the odometry, the
+        episode's bookkeeping; returns ``(obs, info)``."""
         if self.preview_m:
-            self._preview = self._preview_table(int(line_seed), line)
-        self._odometry_start(x_ctrl - self.run_in_m)
+            self._preview = self._preview_table(self.line_seed, self.line)
+        self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
         self._end_step = self._start_step + int(self.episode_m / (self.sim.speed_ms * self.dt))
         self._done = False
         self._noise, self._noise_pos = np.zeros(0), 0
         self._clipped, self._cmd_hist, self._forces = 0, [], []
         self.section = None
+        self._pending_run_out = 0
         return self._obs(), dict(self._info({}), actuator=dict(self.actuator))  # the episode's actuator draw
 
     def _odometry_start(self, x0: float) -> None:
@@ -353,24 +367,51 @@ class ActivePantographLineEnv(gym.Env):
                 "action_clipped": self._clipped}
 
     def step(self, action):
-        if self.sim is None or self._done:
-            raise RuntimeError("call reset() before step() (and after an episode ended)")
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.size != 1 or not math.isfinite(a[0]):
-            raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
-        if abs(a[0]) > 1.0:
-            self._clipped += 1
-        cmd = float(np.clip(a[0], -1.0, 1.0)) * self.actuator["max_force_N"]
-        self._cmd_hist.append(cmd)
-        self.sim.set_command(cmd)
-        k0 = self.sim.steps_done
+        k0 = self._step_begin(action)
         try:
             self.sim.advance(self.n_sub)
         except SimulationError as exc:
-            self._done = True
-            info = self._info({})
-            info["failure"] = str(exc)
-            return self._obs(), -10.0, True, False, info
+            return self._step_failed(exc)
+        out = self._step_finish(k0)
+        if self._pending_run_out:
+            try:
+                self.sim.advance(self._pending_run_out)
+            except SimulationError as exc:
+                self._run_out_failed(out[4], exc)
+                return out
+            self._complete_metrics(out[4])
+        return out
+
+    # the parts of step() (the vector env advances the physics of its sub-envs in between, batched)
+    def _check_action(self, action) -> float:
+        """The action as a float, or the error a bad one (or a step out of turn) raises."""
+        if self.sim is None or self._done:
+            raise RuntimeError("call reset() before step() (and after an episode ended)")
+        a = np.asarray(action)
+        if a.dtype.kind not in "fiu" or a.size != 1 or not math.isfinite(float(a.reshape(-1)[0])):
+            raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
+        return float(a.reshape(-1)[0])
+
+    def _step_begin(self, action) -> int:
+        """Check the action and set the actuator command; returns the step count before the step."""
+        a0 = self._check_action(action)
+        if abs(a0) > 1.0:
+            self._clipped += 1
+        cmd = float(np.clip(a0, -1.0, 1.0)) * self.actuator["max_force_N"]
+        self._cmd_hist.append(cmd)
+        self.sim.set_command(cmd)
+        return self.sim.steps_done
+
+    def _step_failed(self, exc: Exception):
+        self._done = True
+        info = self._info({})
+        info["failure"] = str(exc)
+        return self._obs(), -10.0, True, False, info
+
+    def _step_finish(self, k0: int):
+        """After the physics of a step: observation, reward, and at the episode's end the
+        histories; with ``final_metrics`` the actuators go off and ``_pending_run_out`` steps of
+        passive run-out are due before :meth:`_complete_metrics`."""
         fh = self.force_history(k0)
         F = float(fh[-1])
         self._forces.append(F)
@@ -379,14 +420,29 @@ class ActivePantographLineEnv(gym.Env):
                  "effort": -0.01 * (f_act / self.actuator["max_force_N"]) ** 2}
         truncated = self.sim.steps_done >= self._end_step
         info = self._info(terms)
+        obs = self._obs()
         if truncated:
             self._done = True
             info["actuator_force_N_history"] = self.sim.actuators.hist[self._start_step:self.sim.steps_done, 0].copy()
             info["command_N_history"] = np.asarray(self._cmd_hist)
             info["episode_force_std_N"] = float(np.std(self._forces))  # raw, per control step (training logs)
             if self.final_metrics:
-                info["metrics"] = self._final_metrics()
-        return self._obs(), float(sum(terms.values())), False, truncated, info
+                self.sim.switch_off_actuators()
+                self._pending_run_out = min(self._run_out, self.sim.total_steps - self.sim.steps_done)
+                if not self._pending_run_out:
+                    self._complete_metrics(info)
+        return obs, float(sum(terms.values())), False, truncated, info
+
+    def _run_out_failed(self, info: dict, exc: Exception) -> None:
+        """The passive run-out failed: the episode still ended by truncation; the final metrics
+        are missing and ``info`` says why."""
+        self._pending_run_out = 0
+        info["failure"] = f"run-out after the controlled stretch: {exc}"
+
+    def _complete_metrics(self, info: dict) -> None:
+        """``info["metrics"]``: EN 50317 metrics of the controlled stretch, after the run-out."""
+        self._pending_run_out = 0
+        info["metrics"] = self._final_metrics()
 
     def force_history(self, start: int) -> np.ndarray:
         """Total contact force (N) on the head for steps ``start .. steps_done - 1``."""
@@ -394,10 +450,8 @@ class ActivePantographLineEnv(gym.Env):
         return lam.sum(axis=1)  # one pantograph: every slot's contact is its
 
     def _final_metrics(self) -> dict:
-        """EN 50317 metrics of the controlled stretch, after a passive run-out for the filter."""
+        """EN 50317 metrics of the controlled stretch (the passive run-out for the filter done)."""
         sim = self.sim
-        sim.switch_off_actuators()
-        sim.advance(min(self._run_out, sim.total_steps - sim.steps_done))
         m = sim.steps_done
         h = sim.hist
         F = h.lam[:m].sum(axis=1)

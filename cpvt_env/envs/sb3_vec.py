@@ -32,16 +32,18 @@ def _unbatch_info(infos: dict, i: int) -> dict:
 class BatchedVecEnv(VecEnv):
     """SB3 ``VecEnv`` adapter of :class:`~cpvt_env.envs.vector.ActivePantographVectorEnv`.
 
-    Parameters: ``num_envs``; ``cpvt``: the coupled CPVT env instead of the CP one; every
-    other keyword is an env option. ``seed(s)`` seeds sub-env ``i`` with ``s + i`` at the
+    Parameters: ``num_envs``; ``cpvt``: the coupled CPVT env instead of the CP one;
+    ``env_class``: any sub-env class of the native vector env (the line env, say) instead;
+    every other keyword is an env option. ``seed(s)`` seeds sub-env ``i`` with ``s + i`` at the
     next reset and ``set_options`` passes reset options, as SB3's own VecEnvs do.
     """
 
-    def __init__(self, num_envs: int, cpvt: bool = False, **env_kwargs):
+    def __init__(self, num_envs: int, cpvt: bool = False, env_class=None, **env_kwargs):
         from . import ActivePantographCPVTEnv
 
-        self.venv = ActivePantographVectorEnv(num_envs, env_class=ActivePantographCPVTEnv if cpvt else None,
-                                              **env_kwargs)
+        if env_class is None and cpvt:
+            env_class = ActivePantographCPVTEnv
+        self.venv = ActivePantographVectorEnv(num_envs, env_class=env_class, **env_kwargs)
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions = None
 

@@ -3,11 +3,16 @@ batched, compiled call (:class:`cpvt_env.simulation.Batch`, spread over the core
 
     envs = gymnasium.make_vec("cpvt_env/ActivePantograph-v0", num_envs=16,
                               vectorization_mode="vector_entry_point", speed_kmh=(250, 320))
+    envs = gymnasium.make_vec("cpvt_env/ActivePantographLine-v0", num_envs=4,
+                              vectorization_mode="vector_entry_point", span_length=True)
 
-* Every sub-env is an :class:`~cpvt_env.envs.active_pantograph.ActivePantographEnv` with the
-  given options; sub-env ``i`` gives the same episode, bit for bit, as a single env
-  with the matching seed (tests/test_vector_env.py), since each run's arithmetic is
-  the single run's.
+* Every sub-env is an :class:`~cpvt_env.envs.active_pantograph.ActivePantographEnv` (or the
+  CPVT env, or :class:`~cpvt_env.envs.line_env.ActivePantographLineEnv` along generated
+  lines) with the given options; sub-env ``i`` gives the same episode, bit for bit, as a
+  single env with the matching seed (tests/test_vector_env.py, tests/test_line_vector_env.py),
+  since each run's arithmetic is the single run's. Line runs change their stack of
+  tension sections between chunks of steps; the batch follows each run's changes (the
+  builds of the sections stay serial, in Python).
 * Autoreset: ``AutoresetMode.SAME_STEP`` (``metadata["autoreset_mode"]``): a sub-env
   whose episode ends is reset within the same ``step``; the returned observation is
   the new episode's first, and ``info["final_obs"]``, ``info["final_info"]`` (with
@@ -39,8 +44,9 @@ RAGGED_KEYS = frozenset({"actuator_force_N_history", "command_N_history"})
 class ActivePantographVectorEnv(VectorEnv):
     """``num_envs`` active-pantograph envs stepped together (see the module doc).
 
-    Parameters: ``num_envs`` (>= 1); ``env_class`` (the single env's class); every other
-    keyword is an option of the single env (its module docstring lists them).
+    Parameters: ``num_envs`` (>= 1); ``env_class`` (the single env's class, default
+    :class:`~cpvt_env.envs.active_pantograph.ActivePantographEnv`); every other keyword is an
+    option of the single env (its module docstring lists them).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -61,7 +67,8 @@ class ActivePantographVectorEnv(VectorEnv):
         self.single_action_space = e0.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.metadata = dict(self.metadata, render_fps=e0.metadata["render_fps"])
+        if "render_fps" in e0.metadata:
+            self.metadata = dict(self.metadata, render_fps=e0.metadata["render_fps"])
         self.spec = None
         self.render_mode = None
         self.layout = e0.layout
