@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
 
 from .errors import InputError
 
@@ -32,11 +31,11 @@ def flexibility(cat, xs) -> np.ndarray:
     the four DOFs of the element at ``x`` and ``Z = K^-1``. Those four DOFs are coupled by
     the element's stiffness, so every entry of ``Z`` needed lies within ``K``'s band: one
     banded Cholesky factorisation and the band of ``Z`` by selected inversion
-    (:func:`banded_inverse_band`, O(n b^2)) give every position at once, in place of one
+    (:func:`~cpvt_env.fem.banded_inverse_band`, O(n b^2)) give every position at once, in place of one
     solve per position (:func:`flexibility_lu`, the reference; equal to rounding, tested)."""
     import scipy.linalg as sla
 
-    from .fem import bandwidth, to_banded
+    from .fem import banded_inverse_band, bandwidth, to_banded
 
     xs = np.atleast_1d(np.asarray(xs, dtype=float))
     K = sp.csr_matrix(cat.K)
@@ -49,7 +48,7 @@ def flexibility(cat, xs) -> np.ndarray:
         Kb[d, lo] = 0.0
     Kb[0, fixed] = 1.0
     Lb = sla.cholesky_banded(Kb, lower=True)
-    Zb = banded_inverse_band(Lb)
+    Zb = banded_inverse_band(Lb, b)
     free = np.ones(K.shape[0], bool)
     free[fixed] = False
     out = np.empty(len(xs))
@@ -63,36 +62,6 @@ def flexibility(cat, xs) -> np.ndarray:
                 tot += N[p] * N[q] * Zb[hi_ - lo_, lo_]
         out[j] = tot
     return out
-
-
-@njit(cache=True)
-def banded_inverse_band(Lb):
-    """The band of ``Z = A^-1`` from the banded Cholesky factor of a symmetric positive
-    definite ``A`` (lower storage ``Lb[d, i] = L[i+d, i]``, half bandwidth ``b = Lb.shape[0]-1``):
-    ``Zb[d, i] = Z[i+d, i]`` for ``d <= b``. Selected inversion (Takahashi's recurrence) on
-    the unit form ``A = U D U^T``: from the last row up, ``Z[j, i] = -sum_k U[k, i] Z[k, j]``
-    (``i < j <= i+b``) and ``Z[i, i] = 1/D_i - sum_k U[k, i] Z[k, i]`` over ``i < k <= i+b``;
-    every ``Z`` entry it reads lies within the band."""
-    bp1, n = Lb.shape
-    b = bp1 - 1
-    Zb = np.zeros((bp1, n))
-    u = np.zeros(bp1)
-    for i in range(n - 1, -1, -1):
-        m = min(b, n - 1 - i)
-        for d in range(1, m + 1):
-            u[d] = Lb[d, i] / Lb[0, i]
-        for dj in range(1, m + 1):  # Z[i+dj, i]
-            j = i + dj
-            acc = 0.0
-            for dk in range(1, m + 1):
-                k = i + dk
-                acc += u[dk] * (Zb[k - j, j] if k >= j else Zb[j - k, k])
-            Zb[dj, i] = -acc
-        acc = 0.0
-        for dk in range(1, m + 1):
-            acc += u[dk] * Zb[dk, i]
-        Zb[0, i] = 1.0 / (Lb[0, i] * Lb[0, i]) - acc
-    return Zb
 
 
 def flexibility_lu(cat, xs) -> np.ndarray:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 
 def beam_stiffness(h: float, EI: float, tension: float) -> np.ndarray:
@@ -78,3 +79,36 @@ def bandwidth(A: sp.spmatrix) -> int:
     """Half bandwidth of a sparse matrix (max |i - j| over non-zeros)."""
     A = sp.coo_matrix(A)
     return int(np.abs(A.col - A.row).max()) if A.nnz else 0
+
+
+@njit(cache=True)
+def banded_inverse_band(Lb, W):
+    """The band of half width ``W`` of ``Z = A^-1`` from the banded Cholesky factor of a
+    symmetric positive definite ``A`` (lower storage ``Lb[d, i] = L[i+d, i]``, half bandwidth
+    ``b = Lb.shape[0] - 1 <= W``): ``Zb[d, i] = Z[i+d, i]`` for ``d <= W``, shape (W+1, n).
+
+    Selected inversion (Takahashi's recurrence) on the unit form ``A = U D U^T``: from the
+    last row up, ``Z[j, i] = -sum_k U[k, i] Z[k, j]`` for ``i < j <= i+W`` and
+    ``Z[i, i] = 1/D_i - sum_k U[k, i] Z[k, i]``, over ``i < k <= i+b``. Every entry it reads
+    lies within the band already computed, so any ``W >= b`` closes on itself; the cost
+    is O(n W b)."""
+    bp1, n = Lb.shape
+    b = bp1 - 1
+    Zb = np.zeros((W + 1, n))
+    u = np.zeros(bp1)
+    for i in range(n - 1, -1, -1):
+        m = min(b, n - 1 - i)
+        for d in range(1, m + 1):
+            u[d] = Lb[d, i] / Lb[0, i]
+        for dj in range(1, min(W, n - 1 - i) + 1):  # Z[i+dj, i]
+            j = i + dj
+            acc = 0.0
+            for dk in range(1, m + 1):
+                k = i + dk
+                acc += u[dk] * (Zb[k - j, j] if k >= j else Zb[j - k, k])
+            Zb[dj, i] = -acc
+        acc = 0.0
+        for dk in range(1, m + 1):
+            acc += u[dk] * Zb[dk, i]
+        Zb[0, i] = 1.0 / (Lb[0, i] * Lb[0, i]) - acc
+    return Zb

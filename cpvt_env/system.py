@@ -18,15 +18,17 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit
 
 from .catenary import Catenary, _pin, build_catenary
 from .errors import InputError, SimulationError
-from .fem import bandwidth, to_banded
+from .fem import banded_inverse_band, bandwidth, to_banded
 from .integrator import GenAlpha
 from .kernel import BW, F_SPEED, F_X0, KernelData, KernelState
 from .pantograph import Pantograph, build_pantograph
 
 WINDOW_TOL = 1e-14  # inverse-column entries below this fraction of the column peak are dropped
+INVERSE_BAND0 = 256  # DOFs: first half width of the inverse's band (doubled until it holds every window)
 LOCAL_PATCH_MARGIN = 800  # DOFs either side of a batch of columns in a patch (>= 4 half widths, checked)
 
 
@@ -88,9 +90,76 @@ class CoupledSystem:
         self.build_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------
+    def _window_columns(self) -> list:
+        """The inverse-effective-matrix columns the kernel needs, in its order: per
+        contact-line node its w and θ columns, then per bar ``A^-1 (e_up - e_lo)``; each as
+        ``(dof its extent is measured from, dof its window is centred on, [(dof, value)])``
+        (both columns of a node share the window centred on its w DOF)."""
+        ld, bd = self.structure.line_dofs, self.structure.bar_dofs
+        centres = []
+        for node in range(self.structure.n_node):
+            w, th = int(ld[node, 0]), int(ld[node, 1])
+            centres.append((w, w, [(w, 1.0)]))
+            centres.append((th, w, [(th, 1.0)]))
+        for j in range(len(bd)):
+            lo, up = int(bd[j, 0]), int(bd[j, 1])
+            centres.append((lo, lo, [(up, 1.0), (lo, -1.0)]))
+        return centres
+
     def _inverse_windows(self, Lb: np.ndarray, Ab: np.ndarray | None = None):
         """Columns of the inverse effective matrix for every contact-line DOF and every
-        bar vector, truncated to a common window of half width ``half`` DOFs.
+        bar vector (:meth:`_window_columns`), truncated to a common window of half width
+        ``half`` DOFs: where every column has fallen below ``WINDOW_TOL`` of its peak.
+
+        The columns come from the band of the inverse, computed by selected inversion
+        (:func:`~cpvt_env.fem.banded_inverse_band`, O(n W b)): the extents on a band ``W``
+        doubled from ``INVERSE_BAND0`` until they lie well inside it, then the windows (those
+        shifted at the ends reach ``2 half`` plus a bar's span) on a band that holds them. They equal the triangular solves of
+        :meth:`_inverse_windows_by_solves` to rounding (tested); ``Ab`` is not needed."""
+        st = self.structure
+        n = st.n_dof
+        centres = self._window_columns()
+        fixed = np.array(sorted(set(int(d) for d in st.fixed_dofs)), dtype=np.int64)
+        ext = np.array([c[0] for c in centres], np.int64)
+        wc = np.array([c[1] for c in centres], np.int64)
+        ent = np.zeros((len(centres), 2), np.int64)
+        val = np.zeros((len(centres), 2))
+        for i, (_, _, entries) in enumerate(centres):
+            for e, (dof, v) in enumerate(entries):
+                ent[i, e], val[i, e] = dof, v
+            if len(entries) == 1:
+                ent[i, 1] = ent[i, 0]
+        reach = int(max(np.abs(ent - ext[:, None]).max(initial=0), np.abs(wc - ext).max(initial=0)))
+        def band(W):
+            Zb = banded_inverse_band(Lb, W)
+            for d in range(W + 1):  # pinned DOFs: no load, zero response (as the solves have them)
+                Zb[d, fixed[fixed < n - d]] = 0.0
+                Zb[d, fixed[fixed >= d] - d] = 0.0
+            return Zb
+
+        W = INVERSE_BAND0
+        while True:  # the extent, measured on rows ext +- R inside the band, well within R (as the patches')
+            W = min(W, n - 1)
+            Zb = band(W)
+            R = W - reach
+            half = _band_extent(Zb, ext, ent, val, R, WINDOW_TOL)
+            if W >= n - 1 or 2 * half <= R:
+                break
+            W *= 2
+        need = min(2 * half + reach, n - 1)  # windows shifted at the structure's ends reach this far
+        if need > W:
+            Zb, W = band(need), need
+        Lw = min(2 * half + 1, n)
+        starts = np.clip(wc - half, 0, n - Lw)
+        wins = _band_gather(Zb, starts, Lw, ent, val)
+        n_node = st.n_node
+        Zc_start = starts[0:2 * n_node:2].copy()
+        Zc = wins[:2 * n_node].reshape(n_node, 2, Lw).copy()
+        return Zc_start, Zc, starts[2 * n_node:].copy(), wins[2 * n_node:].copy(), half
+
+    def _inverse_windows_by_solves(self, Lb: np.ndarray, Ab: np.ndarray | None = None):
+        """:meth:`_inverse_windows` by triangular solves of the columns (the reference the
+        selected inversion is tested against).
 
         With ``Ab`` (the effective matrix, lower band storage) the columns are solved on
         patches of the structure, ``LOCAL_PATCH_MARGIN`` DOFs either side of a batch of
@@ -103,18 +172,7 @@ class CoupledSystem:
         st = self.structure
         n = st.n_dof
         n_node = st.n_node
-        ld, bd = st.line_dofs, st.bar_dofs
-        n_drop = len(bd)
-        # (dof the column's extent is measured from, dof its window is centred on, rhs description);
-        # both columns of a node share the window centred on its w DOF
-        centres = []
-        for node in range(n_node):
-            w, th = int(ld[node, 0]), int(ld[node, 1])
-            centres.append((w, w, [(w, 1.0)]))
-            centres.append((th, w, [(th, 1.0)]))
-        for j in range(n_drop):
-            lo, up = int(bd[j, 0]), int(bd[j, 1])
-            centres.append((lo, lo, [(up, 1.0), (lo, -1.0)]))
+        centres = self._window_columns()
         batch = 256
         fixed_arr = np.array(sorted(set(int(d) for d in st.fixed_dofs)), dtype=np.int64)
         if n <= 2 * LOCAL_PATCH_MARGIN + 1:  # a patch would be the whole structure anyway
@@ -159,7 +217,7 @@ class CoupledSystem:
                     st = min(max(wc - K, 0), n - Ls)
                     s0[b0 + c], kept[b0 + c] = st, Z[st - a:st - a + Ls, c]
             if 2 * half > K:  # the patches are not wide enough for these columns: solve on the whole
-                return self._inverse_windows(Lb, None)
+                return self._inverse_windows_by_solves(Lb, None)
             Lw = 2 * half + 1
             starts = np.zeros(len(centres), np.int64)
             wins = np.zeros((len(centres), Lw))
@@ -402,6 +460,49 @@ def solve_columns(L: np.ndarray, a: int, rhs: list, fixed: np.ndarray) -> np.nda
     Z = sla.cho_solve_banded((L, True), R)
     Z[fixed[(fixed >= a) & (fixed < a + m)] - a, :] = 0.0
     return Z
+
+
+@njit(cache=True)
+def _band_value(Zb, r, ent, val, i):
+    """``sum_e val[i, e] * Z[r, ent[i, e]]`` from the band ``Zb[d, j] = Z[j+d, j]`` (the
+    callers keep ``|r - ent|`` within it)."""
+    out = 0.0
+    for e in range(ent.shape[1]):
+        c = ent[i, e]
+        out += val[i, e] * (Zb[r - c, c] if r >= c else Zb[c - r, r])
+    return out
+
+
+@njit(cache=True)
+def _band_extent(Zb, ext, ent, val, R, tol):
+    """Largest distance from ``ext[i]`` of an entry above ``tol`` times its column's peak, over
+    every column ``i`` (``sum_e val[i, e] Z[:, ent[i, e]]``) on rows ``ext[i] +- R``."""
+    n = Zb.shape[1]
+    half = 0
+    col = np.zeros(2 * R + 1)
+    for i in range(ext.shape[0]):
+        peak = 0.0
+        for o in range(-R, R + 1):
+            r = ext[i] + o
+            v = _band_value(Zb, r, ent, val, i) if 0 <= r < n else 0.0
+            col[o + R] = v
+            peak = max(peak, abs(v))
+        if peak == 0.0:
+            continue
+        for o in range(-R, R + 1):
+            if abs(col[o + R]) > tol * peak:
+                half = max(half, abs(o))
+    return half
+
+
+@njit(cache=True)
+def _band_gather(Zb, starts, Lw, ent, val):
+    """Windows (n_col, Lw): column ``i`` on rows ``starts[i] ..``, from the band."""
+    out = np.zeros((starts.shape[0], Lw))
+    for i in range(starts.shape[0]):
+        for q in range(Lw):
+            out[i, q] = _band_value(Zb, starts[i] + q, ent, val, i)
+    return out
 
 
 def _extent(z: np.ndarray, a: int, centre: int) -> int:

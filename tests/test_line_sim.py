@@ -127,15 +127,16 @@ def test_bad_line_run_inputs(configs, ideal3, kw, match):
 
 
 @pytest.mark.parametrize("catenary", ["en50318", "re330_like"])
-def test_patch_solved_inverse_windows_equal_whole_structure_solves(catenary):
-    """The inverse-column windows from local patches are those of whole-structure solves."""
+def test_inverse_windows_by_selected_inversion_equal_triangular_solves(catenary):
+    """The inverse-column windows the systems use (the band of the inverse by selected
+    inversion) are those of triangular solves, whole-structure and on patches: the same half
+    width and window starts; values to rounding (measured: 4.6e-16 of a column's peak at
+    most), checked against the windows' own truncation level, 1e-14 of the peak."""
     from cpvt_env.simulation import get_system
-    from cpvt_env.system import System
+    from cpvt_env.system import WINDOW_TOL
 
     cat, pan, sim = resolve_configs(catenary, "en50318", "default")
     local = get_system(cat, pan, sim)
-    whole = System.__new__(System)
-    whole.structure = local.structure
     import scipy.linalg as sla
 
     from cpvt_env.fem import to_banded
@@ -145,11 +146,19 @@ def test_patch_solved_inverse_windows_equal_whole_structure_solves(catenary):
     a, b = st.rayleigh
     Ab = ga.effective(Mb, a * Mb + b * Kb, Kb, dt)
     Ab[0, st.fixed_dofs] = 1.0
-    Zc_start, Zc, Zd_start, Zd, half = whole._inverse_windows(sla.cholesky_banded(Ab, lower=True), None)
-    assert half == local.window_half_width
-    for mine, ref in ((local.data.Zc_start, Zc_start), (local.data.Zc, Zc), (local.data.Zd_start, Zd_start),
-                      (local.data.Zd, Zd)):
-        assert np.array_equal(mine, ref)
+    Lb = sla.cholesky_banded(Ab, lower=True)
+    whole = local._inverse_windows_by_solves(Lb, None)
+    patches = local._inverse_windows_by_solves(Lb, Ab)
+    for ref in (whole, patches):
+        Zc_start, Zc, Zd_start, Zd, half = ref
+        assert half == local.window_half_width
+        assert np.array_equal(local.data.Zc_start, Zc_start) and np.array_equal(local.data.Zd_start, Zd_start)
+        for mine, r in ((local.data.Zc, Zc), (local.data.Zd, Zd)):
+            peak = np.abs(r).reshape(len(r), -1).max(axis=1)
+            err = np.abs(mine - r).reshape(len(r), -1).max(axis=1)
+            assert np.all(err <= WINDOW_TOL * peak)
+    for x, y in zip(whole[:4], patches[:4]):  # the patches give the whole solves' bits
+        assert np.array_equal(x, y)
 
 
 def test_windowed_mode_against_whole_sections(configs, nominal2):

@@ -12,9 +12,9 @@ import pytest
 from cpvt_env.catenary import (build_catenary, build_catenary_layout, layout_from_config, static_check,
                                without_stitch)
 from cpvt_env.config import load_config, validate_config
-from cpvt_env.elasticity import banded_inverse_band, elasticity, flexibility, flexibility_lu
+from cpvt_env.elasticity import elasticity, flexibility, flexibility_lu
 from cpvt_env.errors import ConfigError
-from cpvt_env.fem import bandwidth
+from cpvt_env.fem import banded_inverse_band, bandwidth
 from cpvt_env.layout import CatenaryLayout
 
 from conftest import modified
@@ -158,7 +158,8 @@ def test_elasticity_of_a_tensioned_beam_is_the_analytic_one():
 
 def test_band_of_the_inverse_by_selected_inversion_is_the_dense_inverse_s():
     """Takahashi's recurrence on a random symmetric positive definite banded matrix (half
-    bandwidth 3, 40 rows) against numpy's dense inverse, on every entry of the band."""
+    bandwidth 3, 40 rows) against numpy's dense inverse, on every entry of the band and of
+    a wider band (half width 11), as the inverse-column windows use it."""
     import scipy.linalg as sla
 
     rng = np.random.default_rng(7)
@@ -169,10 +170,12 @@ def test_band_of_the_inverse_by_selected_inversion_is_the_dense_inverse_s():
         A += np.diag(v, d) + np.diag(v, -d)
     A += np.diag(2.0 * b + 1.0 + rng.uniform(size=n))  # diagonally dominant: positive definite
     Ab = np.array([np.concatenate([np.diag(A, -d), np.zeros(d)]) for d in range(b + 1)])
-    Zb = banded_inverse_band(sla.cholesky_banded(Ab, lower=True))
     Z = np.linalg.inv(A)
-    for d in range(b + 1):
-        assert np.allclose(Zb[d, :n - d], np.diag(Z, -d), rtol=1e-12, atol=1e-14)
+    for W in (b, 11):
+        Zb = banded_inverse_band(sla.cholesky_banded(Ab, lower=True), W)
+        assert Zb.shape == (W + 1, n)
+        for d in range(W + 1):
+            assert np.allclose(Zb[d, :n - d], np.diag(Z, -d), rtol=1e-12, atol=1e-14 * np.abs(Z).max())
 
 
 @pytest.mark.parametrize("name", ["en50318", "re330_like"])
