@@ -82,6 +82,47 @@ def test_control_changes_the_force():
     assert pushed["metrics"]["mean_N"] > passive["metrics"]["mean_N"] + 10.0  # 20 N pushed up on the head
 
 
+def test_trailing_pantograph_on_a_line():
+    """Two pantographs 200 m apart, the trailing one controlled: with zero actions the
+    episode's metrics are a passive two-pantograph line run's for the trailing pantograph over
+    the same stretch, to the last bit; pushing acts on the trailing head (its mean force
+    rises), the observation reads the trailing pantograph, and the leading one's force is
+    untouched (to 1e-9 N) until the trailing head's waves could reach it."""
+    kw = dict(FAST, line_length_m=1500.0, pantographs=2, spacing_m=200.0, controlled_pantograph="trailing",
+              actuator="ideal")
+    env = ActivePantographLineEnv(**kw)
+    obs, info = env.reset(seed=2)
+    assert info["x_m"] == pytest.approx(env.sim.measurements(1).x_m) and env.sim.n_p == 2
+    _, _, info = _episode(env, 2, actions=0.0)
+    met = info["metrics"]
+    ref = LineSimulation(env.line, env.pan_cfg, env.sim_cfg, env.speed_kmh, pantographs=2, spacing_m=200.0,
+                         start_m=env.sim.x0)
+    ref.advance(env.sim.steps_done)
+    m = ref.steps_done
+    ana, _ = contact_metrics(ref.hist.t[:m], ref.hist.x[:m] - 200.0, ref.force(1), ref.hist.y[:m, ref.p1],
+                             np.zeros(0), np.zeros((m, 0)), tuple(met["section_m"]), env.sim_cfg["filter"])
+    for k in ("mean_N", "std_N", "max_N", "min_N", "loss_pct"):
+        assert met[k] == ana["metrics"][k]
+    trace = env.episode_trace()
+    assert np.array_equal(trace["contact_force_N"], ref.force(1))
+    assert met["section_m"][0] >= env.line.masts_m[0] + 2 * env.line.spans_m.max() + kw["run_in_m"]
+    _, _, pushed = _episode(env, 2, actions=0.2)
+    assert pushed["metrics"]["mean_N"] > met["mean_N"] + 10.0
+    lead_passive = ref.force(0)
+    k0 = env._start_step
+    lead = env.sim.force(0)
+    assert np.abs(lead[:k0 + 100] - lead_passive[:k0 + 100]).max() < 1e-9  # 0.1 s of control: waves 200 m away
+
+
+def test_several_pantograph_options_checked():
+    for kw, match in [({"pantographs": 0}, "pantographs"), ({"pantographs": 2, "spacing_m": -1.0}, "spacing_m"),
+                      ({"controlled_pantograph": "middle"}, "controlled_pantograph")]:
+        with pytest.raises(ValueError, match=match):
+            ActivePantographLineEnv(**dict(FAST, **kw))
+    with pytest.raises(ValueError, match="too short"):
+        ActivePantographLineEnv(**dict(FAST, pantographs=2, spacing_m=900.0)).reset(seed=0)
+
+
 @pytest.mark.parametrize("kw, match", [
     ({"line": "nope"}, "unknown line config"),
     ({"line_seeds": (5, 2)}, "line_seeds"),

@@ -45,7 +45,16 @@ option                        default             meaning
 ``final_metrics``             ``True``            passive run-out and EN 50317 metrics at the episode end
 ``actuator_ranges``           ``None``            per-episode uniform draws of ``lag_s``, ``delay_s``,
                                                   ``sensor_noise_N``: ``{name: [low, high]}``
+``pantographs``               1                   identical pantographs on the train (1..4)
+``spacing_m``                 200.0               m between neighbouring pantographs
+``controlled_pantograph``     ``"leading"``       or ``"trailing"`` (the last): actuator and sensors
 ============================  ==================  ==============================================
+
+Several pantographs: the controlled one carries the actuator and the sensors and
+its stretch is the episode's (the run-in, controlled stretch and run-out are its
+own, the whole train on the line throughout); the others run passive, one
+``spacing_m`` apart ahead (or behind) on the same wires, so a trailing pantograph
+meets the waves the leading one left, overlaps included.
 
 ``actuator_ranges`` randomises the actuator per episode (domain randomisation for
 training): each named setting is drawn uniformly from its ``[low, high]`` (s, s, N),
@@ -94,6 +103,7 @@ from ..analysis import contact_metrics
 from ..errors import CpvtError, SimulationError
 from ..line import generate_line, load_line, validate_line
 from ..line_sim import LineSimulation
+from ..pantograph import build_pantograph
 from ..simulation import ActuatorSpec, resolve_configs
 from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
 from .observation import ObservationLayout
@@ -129,7 +139,8 @@ class ActivePantographLineEnv(gym.Env):
                  pantograph="en50318", simulation="default", actuator="default", control_hz=200.0,
                  episode_m=None, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0,
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
-                 span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None):
+                 span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
+                 pantographs=1, spacing_m=200.0, controlled_pantograph="leading"):
         super().__init__()
         try:
             self.line_cfg = validate_line(line, "line option") if isinstance(line, dict) else load_line(line)
@@ -194,6 +205,16 @@ class ActivePantographLineEnv(gym.Env):
         if not isinstance(final_metrics, (bool, np.bool_)):
             raise ValueError(f"final_metrics must be true or false, got {final_metrics!r}")
         self.final_metrics = bool(final_metrics)
+        if isinstance(pantographs, bool) or not isinstance(pantographs, (int, np.integer)) or not 1 <= pantographs <= 4:
+            raise ValueError(f"pantographs must be a whole number in 1..4, got {pantographs!r}")
+        self.pantographs = int(pantographs)
+        self.spacing_m = _positive("spacing_m", spacing_m, 0.0, 1000.0) if self.pantographs > 1 else 0.0
+        if controlled_pantograph not in ("leading", "trailing"):
+            raise ValueError(f"controlled_pantograph must be 'leading' or 'trailing', got {controlled_pantograph!r}")
+        self.controlled_pantograph = controlled_pantograph
+        self._ctrl = 0 if controlled_pantograph == "leading" else self.pantographs - 1
+        self._ctrl_off = -self._ctrl * self.spacing_m  # m: the controlled pantograph behind the leading one
+        self._p1 = build_pantograph(self.pan_cfg).n_dof  # body DOFs per pantograph (its head first)
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
                                         self.span_length)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
@@ -252,11 +273,14 @@ class ActivePantographLineEnv(gym.Env):
         smax = float(line.spans_m.max())
         first, last = line.masts_m[0], line.masts_m[-1]
         run_out_m = self._run_out * self.dt * speed / 3.6
-        a = first + 2 * smax + self.run_in_m  # the controlled stretch starts here at the earliest
-        b = last - 2 * smax - run_out_m - self.episode_m
+        train_m = (self.pantographs - 1) * self.spacing_m
+        # the controlled pantograph's stretch, the whole train on the line from the run-in to the run-out
+        a = first + 2 * smax + self.run_in_m + train_m + self._ctrl_off
+        b = last - 2 * smax - run_out_m - self.episode_m + self._ctrl_off
         if b <= a:
             raise ValueError(f"line_length_m: a {line.length_m:.0f} m line is too short for a run-in of "
-                             f"{self.run_in_m:g} m and an episode of {self.episode_m:g} m")
+                             f"{self.run_in_m:g} m and an episode of {self.episode_m:g} m"
+                             + (f" with {self.pantographs} pantographs {self.spacing_m:g} m apart" if train_m else ""))
         x_ctrl = float(rng.uniform(a, b))
         if self.actuator_ranges:
             self.actuator = dict(self.actuator_preset)
@@ -264,10 +288,11 @@ class ActivePantographLineEnv(gym.Env):
                 self.actuator[k] = float(rng.uniform(lo, hi))
             # the delay the run applies: a whole number of physics steps
             self.actuator["delay_s"] = round(self.actuator["delay_s"] / self.dt) * self.dt
-        spec = ActuatorSpec(dof=0, delay_steps=int(round(self.actuator["delay_s"] / self.dt)),
-                            lag_s=self.actuator["lag_s"])
-        self.sim = LineSimulation(line, self.pan_cfg, self.sim_cfg, float(speed),
-                                  start_m=x_ctrl - self.run_in_m, actuators=[spec])
+        spec = ActuatorSpec(dof=self._ctrl * self._p1, delay_steps=int(round(self.actuator["delay_s"] / self.dt)),
+                            lag_s=self.actuator["lag_s"])  # on the controlled pantograph's head
+        self.sim = LineSimulation(line, self.pan_cfg, self.sim_cfg, float(speed), pantographs=self.pantographs,
+                                  spacing_m=self.spacing_m, start_m=x_ctrl - self.run_in_m - self._ctrl_off,
+                                  actuators=[spec])
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
         self._x_start = x_ctrl - self.run_in_m
         self._done = True  # until _reset_finish
@@ -340,7 +365,7 @@ class ActivePantographLineEnv(gym.Env):
     _measured_force = ActivePantographEnv._measured_force  # the same sensor noise, drawn in blocks from np_random
 
     def _obs(self) -> np.ndarray:
-        m = self.sim.measurements(0)
+        m = self.sim.measurements(self._ctrl)
         x = self.measured_position(m.x_m)  # located in the line database
         masts = self.line.masts_m
         k = min(max(int(np.searchsorted(masts, x, side="right")) - 1, 0), len(masts) - 2)
@@ -363,7 +388,7 @@ class ActivePantographLineEnv(gym.Env):
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
-                "x_m": self.sim.measurements(0).x_m, "actuator_force_N": self.sim.actuator_force(0),
+                "x_m": self.sim.measurements(self._ctrl).x_m, "actuator_force_N": self.sim.actuator_force(0),
                 "action_clipped": self._clipped}
 
     def step(self, action):
@@ -445,20 +470,21 @@ class ActivePantographLineEnv(gym.Env):
         info["metrics"] = self._final_metrics()
 
     def force_history(self, start: int) -> np.ndarray:
-        """Total contact force (N) on the head for steps ``start .. steps_done - 1``."""
-        lam = self.sim.hist.lam[start:self.sim.steps_done]
-        return lam.sum(axis=1)  # one pantograph: every slot's contact is its
+        """Total contact force (N) on the controlled head (every wire) for steps ``start .. steps_done - 1``."""
+        sim = self.sim
+        return sim.hist.lam[start:sim.steps_done, self._ctrl::sim.n_p].sum(axis=1)  # slot s: column s * n_p + i
 
     def _final_metrics(self) -> dict:
         """EN 50317 metrics of the controlled stretch (the passive run-out for the filter done)."""
         sim = self.sim
         m = sim.steps_done
         h = sim.hist
-        F = h.lam[:m].sum(axis=1)
-        x0 = h.x[self._start_step]
-        x1 = h.x[min(self._end_step, m) - 1]
-        ana, _ = contact_metrics(h.t[:m], h.x[:m], F, h.y[:m, 0], np.zeros(0), np.zeros((m, 0)), (x0, x1),
-                                 self.sim_cfg["filter"])
+        F = self.force_history(0)
+        x = h.x[:m] + self._ctrl_off  # the controlled pantograph's position (the history's is the leading one's)
+        x0 = x[self._start_step]
+        x1 = x[min(self._end_step, m) - 1]
+        ana, _ = contact_metrics(h.t[:m], x, F, h.y[:m, self._ctrl * self._p1], np.zeros(0), np.zeros((m, 0)),
+                                 (x0, x1), self.sim_cfg["filter"])
         met = {k: v for k, v in ana["metrics"].items() if k != "uplift_max_mm"}
         met["raw_std_N"] = ana["indicators"]["raw_std_N"]
         met["section_m"] = [float(x0), float(x1)]
@@ -466,9 +492,9 @@ class ActivePantographLineEnv(gym.Env):
         return met
 
     def episode_trace(self) -> dict:
-        """What an evaluation reads after an episode: the raw total contact force (N) and the
-        position (m) per physics step since the line run started, the physics step (s) and the
-        controlled stretch (m, m)."""
+        """What an evaluation reads after an episode: the controlled pantograph's raw total contact
+        force (N) and position (m) per physics step since the line run started, the physics step
+        (s) and the controlled stretch (m, m)."""
         m = self.sim.steps_done
-        return {"contact_force_N": self.sim.hist.lam[:m].sum(axis=1), "x_m": self.sim.hist.x[:m].copy(),
+        return {"contact_force_N": self.force_history(0), "x_m": self.sim.hist.x[:m] + self._ctrl_off,
                 "dt": self.dt, "section": self.section}
