@@ -35,17 +35,14 @@ def flexibility(cat, xs) -> np.ndarray:
     solve per position (:func:`flexibility_lu`, the reference; equal to rounding, tested)."""
     import scipy.linalg as sla
 
-    from .fem import banded_inverse_band, bandwidth, to_banded
+    from .fem import banded_inverse_band, bandwidth, to_banded, zero_band_dofs
 
     xs = np.atleast_1d(np.asarray(xs, dtype=float))
     K = sp.csr_matrix(cat.K)
     fixed = np.asarray(cat.fixed_dofs, dtype=np.int64)
     b = max(int(bandwidth(K)), 1)
     Kb = to_banded(K, b)
-    for d in range(1, b + 1):  # pinned DOFs decoupled (held at zero): their rows and columns dropped
-        Kb[d, fixed[fixed < Kb.shape[1] - d]] = 0.0
-        lo = fixed[fixed >= d] - d
-        Kb[d, lo] = 0.0
+    zero_band_dofs(Kb, fixed)  # pinned DOFs decoupled (held at zero): identity rows
     Kb[0, fixed] = 1.0
     Lb = sla.cholesky_banded(Kb, lower=True)
     Zb = banded_inverse_band(Lb, b)

@@ -94,6 +94,8 @@ def banded_inverse_band(Lb, W):
     is O(n W b)."""
     bp1, n = Lb.shape
     b = bp1 - 1
+    if W < b:
+        raise ValueError("banded_inverse_band: the band W must be at least the factor's half bandwidth")
     Zb = np.zeros((W + 1, n))
     u = np.zeros(bp1)
     for i in range(n - 1, -1, -1):
@@ -112,3 +114,12 @@ def banded_inverse_band(Lb, W):
             acc += u[dk] * Zb[dk, i]
         Zb[0, i] = 1.0 / (Lb[0, i] * Lb[0, i]) - acc
     return Zb
+
+
+def zero_band_dofs(Bb: np.ndarray, dofs: np.ndarray) -> None:
+    """Zero the rows and columns ``dofs`` of a symmetric band in lower storage
+    ``Bb[d, i] = B[i+d, i]`` (in place; pinned DOFs decoupled)."""
+    n = Bb.shape[1]
+    for d in range(Bb.shape[0]):
+        Bb[d, dofs[dofs < n - d]] = 0.0
+        Bb[d, dofs[dofs >= d] - d] = 0.0

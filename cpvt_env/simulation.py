@@ -418,9 +418,10 @@ def build_actuators(specs, m: int, dt: float, n_sys: int = 1) -> Actuators:
 
 
 class Batch:
-    """Runs of one structure (same subsystem kinds and counts) advanced in one compiled call,
-    spread over the cores. Run ``i`` gives bit-identical results to the same run
-    advanced alone: each run's arithmetic is :func:`~cpvt_env.kernel.advance_run`'s."""
+    """Runs of one kind (``batch_kind``: a Stepper's type, subsystem and contact counts; any
+    LineSimulation) advanced in one compiled call, spread over the cores. Run ``i`` gives
+    bit-identical results to the same run advanced alone: each run's arithmetic is
+    :func:`~cpvt_env.kernel.advance_run`'s."""
 
     def __init__(self, runs: list):
         if not runs:
@@ -429,7 +430,7 @@ class Batch:
             raise InputError("a batch holds each run once (the same run twice would be advanced by two threads)")
         kinds = {r.batch_kind for r in runs}
         if len(kinds) > 1:
-            raise InputError(f"a batch holds runs of one structure (subsystems and contacts alike), got {sorted(kinds)}")
+            raise InputError(f"a batch holds runs of one kind (batch_kind), got {sorted(kinds)}")
         self.runs = list(runs)
         lst = None
         for r in self.runs:
@@ -456,6 +457,8 @@ class Batch:
         """Put a new run (same structure) in slot ``i``."""
         if any(r is run for j, r in enumerate(self.runs) if j != i):
             raise InputError("a batch holds each run once")
+        if run.batch_kind != self.runs[i].batch_kind:
+            raise InputError(f"a batch holds runs of one kind (batch_kind), got {run.batch_kind} for {self.runs[i].batch_kind}")
         tup = run.run_tuple()
         check_run(*tup, rows=run.total_steps)
         set_run(self._list, i, tup)
@@ -480,7 +483,12 @@ class Batch:
                     errors[i] = exc
         while np.any(left > 0):
             for i, r in enumerate(self.runs):
-                ctl[i, C_NSTEPS] = r._chunk_limit(int(left[i])) if left[i] > 0 else 0
+                try:  # host-side work due now (a line run's restack) may fail: that run stops there
+                    ctl[i, C_NSTEPS] = r._chunk_limit(int(left[i])) if left[i] > 0 else 0
+                except SimulationError as exc:
+                    errors.setdefault(i, exc)
+                    left[i] = 0
+                    ctl[i, C_NSTEPS] = 0
                 ctl[i, C_HOFF] = r.steps_done
                 if r.stack_version != self._versions[i]:  # a line run moved onto a new stack
                     self.replace(i, r)

@@ -22,7 +22,7 @@ from numba import njit
 
 from .catenary import Catenary, _pin, build_catenary
 from .errors import InputError, SimulationError
-from .fem import banded_inverse_band, bandwidth, to_banded
+from .fem import banded_inverse_band, bandwidth, to_banded, zero_band_dofs
 from .integrator import GenAlpha
 from .kernel import BW, F_SPEED, F_X0, KernelData, KernelState
 from .pantograph import Pantograph, build_pantograph
@@ -112,9 +112,9 @@ class CoupledSystem:
         ``half`` DOFs: where every column has fallen below ``WINDOW_TOL`` of its peak.
 
         The columns come from the band of the inverse, computed by selected inversion
-        (:func:`~cpvt_env.fem.banded_inverse_band`, O(n W b)): the extents on a band ``W``
-        doubled from ``INVERSE_BAND0`` until they lie well inside it, then the windows (those
-        shifted at the ends reach ``2 half`` plus a bar's span) on a band that holds them. They equal the triangular solves of
+        (:func:`~cpvt_env.fem.banded_inverse_band`, O(n W b)) on a band ``W`` doubled from
+        ``INVERSE_BAND0`` until twice the extent fits in it: then every window fits too, those
+        shifted at the structure's ends (which reach ``2 half`` plus a bar's span) included. They equal the triangular solves of
         :meth:`_inverse_windows_by_solves` to rounding (tested); ``Ab`` is not needed."""
         st = self.structure
         n = st.n_dof
@@ -130,25 +130,18 @@ class CoupledSystem:
             if len(entries) == 1:
                 ent[i, 1] = ent[i, 0]
         reach = int(max(np.abs(ent - ext[:, None]).max(initial=0), np.abs(wc - ext).max(initial=0)))
-        def band(W):
-            Zb = banded_inverse_band(Lb, W)
-            for d in range(W + 1):  # pinned DOFs: no load, zero response (as the solves have them)
-                Zb[d, fixed[fixed < n - d]] = 0.0
-                Zb[d, fixed[fixed >= d] - d] = 0.0
-            return Zb
-
         W = INVERSE_BAND0
-        while True:  # the extent, measured on rows ext +- R inside the band, well within R (as the patches')
+        while True:
             W = min(W, n - 1)
-            Zb = band(W)
-            R = W - reach
+            Zb = banded_inverse_band(Lb, W)
+            zero_band_dofs(Zb, fixed)  # pinned DOFs: no load, zero response (as the solves have them)
+            R = W - reach  # rows ext +- R of every column lie in the band
             half = _band_extent(Zb, ext, ent, val, R, WINDOW_TOL)
+            # the extent well within R (as the patches had it); a window shifted at the structure's ends
+            # reaches 2 half (+ a bar's span) from its column, so 2 half <= R holds those too
             if W >= n - 1 or 2 * half <= R:
                 break
             W *= 2
-        need = min(2 * half + reach, n - 1)  # windows shifted at the structure's ends reach this far
-        if need > W:
-            Zb, W = band(need), need
         Lw = min(2 * half + 1, n)
         starts = np.clip(wc - half, 0, n - Lw)
         wins = _band_gather(Zb, starts, Lw, ent, val)

@@ -66,7 +66,7 @@ def test_crafted_pickle_is_refused_without_the_flag_and_no_code_runs(tmp_path, c
     assert not marker.exists()
 
 
-def test_shipped_model_loads_without_pickle_and_acts_bit_identically():
+def test_shipped_model_loads_without_pickle_and_acts_as_the_pickled_model():
     """The safe form of the shipped controller gives, on 500 observations (two episodes and
     perturbed copies), the actions the pickled SB3 model and vecnormalize.pkl gave
     (tests/data/pretrained_reference_actions.npz, written from them at the conversion), to

@@ -114,6 +114,15 @@ def test_trailing_pantograph_on_a_line():
     assert np.abs(lead[:k0 + 100] - lead_passive[:k0 + 100]).max() < 1e-9  # 0.1 s of control: waves 200 m away
 
 
+def test_final_observation_is_the_stretch_end_s_with_or_without_final_metrics():
+    """The last step's observation is read at the end of the controlled stretch, before the
+    passive run-out that the final metrics need: the same with ``final_metrics`` off."""
+    with_m, _, info = _episode(ActivePantographLineEnv(**FAST), 9)
+    without, _, info0 = _episode(ActivePantographLineEnv(**FAST, final_metrics=False), 9)
+    assert "metrics" in info and "metrics" not in info0
+    assert np.array_equal(with_m, without)
+
+
 def test_several_pantograph_options_checked():
     for kw, match in [({"pantographs": 0}, "pantographs"), ({"pantographs": 2, "spacing_m": -1.0}, "spacing_m"),
                       ({"controlled_pantograph": "middle"}, "controlled_pantograph")]:

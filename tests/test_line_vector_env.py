@@ -57,7 +57,7 @@ def test_batched_line_runs_equal_runs_alone_through_stack_changes(configs):
 def test_a_batch_refuses_line_and_catenary_runs_together(configs):
     line_run = _line_runs(configs)[0]
     system = get_system(*resolve_configs())
-    with pytest.raises(InputError, match="one structure"):
+    with pytest.raises(InputError, match="one kind"):
         Batch([line_run, Simulation(system, 300.0)])
 
 
@@ -119,6 +119,18 @@ def test_line_vector_entry_points_and_sb3_adapter():
     with pytest.raises(ValueError, match="track_class is not one of them"):
         gym.make_vec("cpvt_env/ActivePantograph-v0", num_envs=2, vectorization_mode="vector_entry_point",
                      line="ideal", track_class=3)
+    with pytest.raises(ValueError, match="unexpected keyword|not one of them"):
+        gym.make_vec("cpvt_env/ActivePantographLine-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                     bogus=1)
+    venv = gym.make_vec("cpvt_env/ActivePantographLine-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        **SHORT)
+    for seed, options, match in [(1.5, None, "seed must be"), (np.array([1, 2, 3]), None, "seed must be"),
+                                 (0, ["a", "b"], "options must be"), (0, [{}], "options must be")]:
+        with pytest.raises(ValueError, match=match):
+            venv.reset(seed=seed, options=options)
+    obs, _ = venv.reset(seed=np.array([5, 6]))  # numpy integers are whole numbers
+    assert obs.shape[0] == 2
+    venv.close()
     sb3 = BatchedVecEnv(2, env_class=ActivePantographLineEnv, **dict(SHORT, episode_m=30.0))
     sb3.seed(4)
     obs = sb3.reset()

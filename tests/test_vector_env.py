@@ -71,7 +71,7 @@ def test_vector_env_reset_seeds_and_options():
     assert np.all(c["speed_kmh"] == 280.0)
     with pytest.raises(ValueError, match="reset options: unknown"):
         venv.reset(options={"sped_kmh": 280.0})
-    with pytest.raises(ValueError, match="a list needs 2 entries"):
+    with pytest.raises(ValueError, match="a list of 2 whole numbers"):
         venv.reset(seed=[1, 2, 3])
 
 

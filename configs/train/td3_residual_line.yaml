@@ -45,7 +45,7 @@ cpvt_env/ActivePantographLine-v0:
   policy_kwargs: {net_arch: [128, 128]}
 cpvt:
   algo: td3
-  vec_env: dummy                 # the line env has no batched vector env yet
+  vec_env: dummy                 # one env (the shipped run before the line vector env; td3_residual_line_batched: two, batched)
   eval_freq: 10000
   eval_episodes: 2
   checkpoint_freq: 10000

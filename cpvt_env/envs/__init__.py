@@ -71,7 +71,6 @@ def make_vector_env(num_envs: int = 1, line=None, **kwargs) -> ActivePantographV
     vectorization_mode="vector_entry_point")``); with ``line``, the line env's sub-envs."""
     if line is None:
         return ActivePantographVectorEnv(num_envs, **kwargs)
-    _line_env_options(kwargs)
     return make_vector_env_line(num_envs, line=line, **kwargs)
 
 
@@ -80,6 +79,7 @@ def make_vector_env_line(num_envs: int = 1, **kwargs) -> ActivePantographVectorE
     physics advance in one batched call."""
     from .line_env import ActivePantographLineEnv
 
+    _line_env_options({k: v for k, v in kwargs.items() if k not in ("line", "render_mode")})
     return ActivePantographVectorEnv(num_envs, env_class=ActivePantographLineEnv, **kwargs)
 
 

@@ -87,6 +87,10 @@ its overlaps' crossing points), against the mean over the span there. It is
 computed once per line (a few seconds for 3 km).
 
 ``reset(options={"line_seed": S, "speed_kmh": V})`` fixes the episode's line and speed.
+
+The last step's observation is the state at the end of the controlled stretch (as
+on the catenary env), taken before the passive run-out of the final metrics (until
+the native vector env, it was taken after it).
 Training seeds and test seeds: ``cpvt_env`` keeps 1_000_000..1_999_999 for tests;
 the default range here stays below it.
 """
@@ -391,41 +395,9 @@ class ActivePantographLineEnv(gym.Env):
                 "x_m": self.sim.measurements(self._ctrl).x_m, "actuator_force_N": self.sim.actuator_force(0),
                 "action_clipped": self._clipped}
 
-    def step(self, action):
-        k0 = self._step_begin(action)
-        try:
-            self.sim.advance(self.n_sub)
-        except SimulationError as exc:
-            return self._step_failed(exc)
-        out = self._step_finish(k0)
-        if self._pending_run_out:
-            try:
-                self.sim.advance(self._pending_run_out)
-            except SimulationError as exc:
-                self._run_out_failed(out[4], exc)
-                return out
-            self._complete_metrics(out[4])
-        return out
-
-    # the parts of step() (the vector env advances the physics of its sub-envs in between, batched)
-    def _check_action(self, action) -> float:
-        """The action as a float, or the error a bad one (or a step out of turn) raises."""
-        if self.sim is None or self._done:
-            raise RuntimeError("call reset() before step() (and after an episode ended)")
-        a = np.asarray(action)
-        if a.dtype.kind not in "fiu" or a.size != 1 or not math.isfinite(float(a.reshape(-1)[0])):
-            raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
-        return float(a.reshape(-1)[0])
-
-    def _step_begin(self, action) -> int:
-        """Check the action and set the actuator command; returns the step count before the step."""
-        a0 = self._check_action(action)
-        if abs(a0) > 1.0:
-            self._clipped += 1
-        cmd = float(np.clip(a0, -1.0, 1.0)) * self.actuator["max_force_N"]
-        self._cmd_hist.append(cmd)
-        self.sim.set_command(cmd)
-        return self.sim.steps_done
+    step = ActivePantographEnv.step  # the same parts in the same order (the vector env runs them batched)
+    _check_action = ActivePantographEnv._check_action
+    _step_begin = ActivePantographEnv._step_begin
 
     def _step_failed(self, exc: Exception):
         self._done = True
@@ -458,11 +430,7 @@ class ActivePantographLineEnv(gym.Env):
                     self._complete_metrics(info)
         return obs, float(sum(terms.values())), False, truncated, info
 
-    def _run_out_failed(self, info: dict, exc: Exception) -> None:
-        """The passive run-out failed: the episode still ended by truncation; the final metrics
-        are missing and ``info`` says why."""
-        self._pending_run_out = 0
-        info["failure"] = f"run-out after the controlled stretch: {exc}"
+    _run_out_failed = ActivePantographEnv._run_out_failed
 
     def _complete_metrics(self, info: dict) -> None:
         """``info["metrics"]``: EN 50317 metrics of the controlled stretch, after the run-out."""

@@ -96,8 +96,8 @@ class ActivePantographVectorEnv(VectorEnv):
         with one per sub-env of ``idx``. Returns their (obs, info) in order."""
         n = np.zeros(self.num_envs, np.int64)
         opts = list(options) if isinstance(options, (list, tuple)) else [options] * len(idx)
-        if len(opts) != len(idx):
-            raise ValueError(f"options: a list needs {len(idx)} entries, got {len(opts)}")
+        if len(opts) != len(idx) or not all(o is None or isinstance(o, dict) for o in opts):
+            raise ValueError(f"options must be a dict (for every sub-env) or a list of {len(idx)} dicts, got {options!r}")
         for i, s, o in zip(idx, seeds, opts):
             n[i] = self.envs[i]._reset_begin(s, o)
         errs = self._advance(n)
@@ -109,15 +109,20 @@ class ActivePantographVectorEnv(VectorEnv):
         return out
 
     def reset(self, *, seed=None, options=None):
-        super().reset(seed=int(seed) if isinstance(seed, (int, np.integer)) else None)
+        def whole(s):
+            return not isinstance(s, (bool, np.bool_)) and isinstance(s, (int, np.integer))
+
         if seed is None:
             seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
+        elif whole(seed):
             seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif isinstance(seed, (list, tuple, np.ndarray)) and len(seed) == self.num_envs \
+                and all(s is None or whole(s) for s in seed):
+            seeds = [None if s is None else int(s) for s in seed]
         else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed: a list needs {self.num_envs} entries, got {len(seeds)}")
+            raise ValueError(f"seed must be a whole number, None or a list of {self.num_envs} whole numbers "
+                             f"(or None), got {seed!r}")
+        super().reset(seed=seeds[0] if whole(seed) else None)
         res = self._reset_envs(range(self.num_envs), seeds, options)
         infos = {}
         for i, (_, info) in enumerate(res):
