@@ -28,7 +28,9 @@ from .kernel import BW, F_SPEED, F_X0, KernelData, KernelState
 from .pantograph import Pantograph, build_pantograph
 
 WINDOW_TOL = 1e-14  # inverse-column entries below this fraction of the column peak are dropped
-INVERSE_BAND0 = 256  # DOFs: first half width of the inverse's band (doubled until it holds every window)
+INVERSE_BAND_PER_BW = 48  # first half width of the inverse's band per half bandwidth of the factor (doubled
+                          # until it holds every window; the bundled catenaries' windows need 2 x 67 (band 5)
+                          # and 2 x 131 (band 7) DOFs: assumption, a starting guess that costs one pass)
 LOCAL_PATCH_MARGIN = 800  # DOFs either side of a batch of columns in a patch (>= 4 half widths, checked)
 
 
@@ -113,7 +115,7 @@ class CoupledSystem:
 
         The columns come from the band of the inverse, computed by selected inversion
         (:func:`~cpvt_env.fem.banded_inverse_band`, O(n W b)) on a band ``W`` doubled from
-        ``INVERSE_BAND0`` until twice the extent fits in it: then every window fits too, those
+        ``INVERSE_BAND_PER_BW`` times the factor's half bandwidth until twice the extent fits in it: then every window fits too, those
         shifted at the structure's ends (which reach ``2 half`` plus a bar's span) included. They equal the triangular solves of
         :meth:`_inverse_windows_by_solves` to rounding (tested); ``Ab`` is not needed."""
         st = self.structure
@@ -130,7 +132,7 @@ class CoupledSystem:
             if len(entries) == 1:
                 ent[i, 1] = ent[i, 0]
         reach = int(max(np.abs(ent - ext[:, None]).max(initial=0), np.abs(wc - ext).max(initial=0)))
-        W = INVERSE_BAND0
+        W = INVERSE_BAND_PER_BW * (Lb.shape[0] - 1)
         while True:
             W = min(W, n - 1)
             Zb = banded_inverse_band(Lb, W)
@@ -461,8 +463,9 @@ def _band_value(Zb, r, ent, val, i):
     callers keep ``|r - ent|`` within it)."""
     out = 0.0
     for e in range(ent.shape[1]):
-        c = ent[i, e]
-        out += val[i, e] * (Zb[r - c, c] if r >= c else Zb[c - r, r])
+        if val[i, e] != 0.0:  # single-entry columns carry a zero second entry
+            c = ent[i, e]
+            out += val[i, e] * (Zb[r - c, c] if r >= c else Zb[c - r, r])
     return out
 
 
