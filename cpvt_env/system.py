@@ -115,8 +115,9 @@ class CoupledSystem:
 
         The columns come from the band of the inverse, computed by selected inversion
         (:func:`~cpvt_env.fem.banded_inverse_band`, O(n W b)) on a band ``W`` doubled from
-        ``INVERSE_BAND_PER_BW`` times the factor's half bandwidth until twice the extent fits in it: then every window fits too, those
-        shifted at the structure's ends (which reach ``2 half`` plus a bar's span) included. They equal the triangular solves of
+        ``INVERSE_BAND_PER_BW`` times the factor's half bandwidth until twice the extent fits
+        in it: then every window fits too, those shifted at the structure's ends (which
+        reach ``2 half`` plus a bar's span) included. They equal the triangular solves of
         :meth:`_inverse_windows_by_solves` to rounding (tested); ``Ab`` is not needed."""
         st = self.structure
         n = st.n_dof
