@@ -46,12 +46,10 @@ def flexibility(cat, xs) -> np.ndarray:
     Kb[0, fixed] = 1.0
     Lb = sla.cholesky_banded(Kb, lower=True)
     Zb = banded_inverse_band(Lb, b)
-    free = np.ones(K.shape[0], bool)
-    free[fixed] = False
+    zero_band_dofs(Zb, fixed)  # no load on a pinned DOF, no response there (as the solves have them)
     out = np.empty(len(xs))
     for j, x in enumerate(xs):
         dofs, N = cat.shape_at(float(x))
-        N = np.where(free[dofs], N, 0.0)
         tot = 0.0
         for p in range(len(dofs)):
             for q in range(len(dofs)):

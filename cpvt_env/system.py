@@ -68,7 +68,7 @@ class CoupledSystem:
         self.Ab = Ab  # effective matrix (lower band storage), for windows of the structure (line_sim)
         self.bandwidth = bw
         Apinv = np.linalg.inv(ga.effective(bd.M, bd.C, bd.K, dt))
-        Zc_start, Zc, Zd_start, Zd, half = self._inverse_windows(Lb, Ab)
+        Zc_start, Zc, Zd_start, Zd, half = self._inverse_windows(Lb)
         n_drop = len(st.bar_dofs)
         n_c = len(self.contacts[0])
         seg = band_segments(abs(sp.csr_matrix(st.M)) + abs(sp.csr_matrix(st.K)), bwk)  # no cancellation in the pattern
@@ -108,7 +108,7 @@ class CoupledSystem:
             centres.append((lo, lo, [(up, 1.0), (lo, -1.0)]))
         return centres
 
-    def _inverse_windows(self, Lb: np.ndarray, Ab: np.ndarray | None = None):
+    def _inverse_windows(self, Lb: np.ndarray):
         """Columns of the inverse effective matrix for every contact-line DOF and every
         bar vector (:meth:`_window_columns`), truncated to a common window of half width
         ``half`` DOFs: where every column has fallen below ``WINDOW_TOL`` of its peak.
@@ -118,7 +118,7 @@ class CoupledSystem:
         ``INVERSE_BAND_PER_BW`` times the factor's half bandwidth until twice the extent fits
         in it: then every window fits too, those shifted at the structure's ends (which
         reach ``2 half`` plus a bar's span) included. They equal the triangular solves of
-        :meth:`_inverse_windows_by_solves` to rounding (tested); ``Ab`` is not needed."""
+        :meth:`_inverse_windows_by_solves` to rounding (tested)."""
         st = self.structure
         n = st.n_dof
         centres = self._window_columns()
