@@ -141,7 +141,11 @@ def controller_options(ctrl, env_id: str) -> dict:
     trained on lines keeps its observation options (preview, span length, progress) on the
     catenary envs, without the line env's own options."""
     kw = dict(ctrl.env_options())
-    return kw if env_id == LINE_ENV_ID else {k: v for k, v in kw.items() if k not in LINE_ONLY}
+    if env_id == LINE_ENV_ID:
+        return kw
+    if kw.get("target_force_N") == "quasi_static":  # the line env's target; on the catenary envs their default
+        del kw["target_force_N"]  # passive_mean is its stretch mean (the force balance: cpvt_env.envs.line_env)
+    return {k: v for k, v in kw.items() if k not in LINE_ONLY}
 
 
 def _case_options(case: dict) -> dict:

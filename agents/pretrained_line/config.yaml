@@ -12,6 +12,7 @@ env_kwargs:
   - 195.0
   - 330.0
   final_metrics: false
+  target_force_N: 120.0
   preview_m:
   - 2.0
   - 4.0

@@ -22,6 +22,7 @@ cpvt_env/ActivePantographLine-v0:
     run_in_m: 200.0              # m
     speed_kmh: [195.0, 330.0]    # km/h, drawn per episode (the issue: 200-330)
     final_metrics: false         # training episodes skip the passive run-out
+    target_force_N: 120.0        # N, fixed: the line env's default when this run was made (now quasi_static)
     preview_m: [2.0, 4.0, 6.0]   # m ahead: static elasticity from the line database
     section_progress: true       # share of the episode done (the horizon is known)
     span_length: true            # the span the measured position is in (the line database)

@@ -35,7 +35,9 @@ option                        default             meaning
 ``episode_m``                 ``None``            controlled stretch per episode, m (``None``: 1000 m)
 ``episode_km``                ``None``            the same in km (give one of the two)
 ``run_in_m``                  200.0               passive run-in before it, m
-``target_force_N``            120.0               N; assumption: the EN 50318 pantograph's static uplift
+``target_force_N``            ``"quasi_static"``  the pantograph's quasi-static force at its frame height
+                                                  now (below), or a fixed number of N (until 2026-12-19
+                                                  the default was 120 N, the EN 50318 static uplift)
 ``position_error_m``          0.0                 m, std of the position error left at each balise
 ``odometry_error_pct``        0.0                 %, std of the odometry's scale error, drawn at each balise
 ``balise_spacing_m``          ``None``            m between balises (position fixes); ``None``: one at the start
@@ -85,6 +87,22 @@ section's own contact wire (:func:`cpvt_env.line.line_elasticity`, 1 m apart),
 of the section whose wire is the running one at the previewed position (between
 its overlaps' crossing points), against the mean over the span there. It is
 computed once per line (a few seconds for 3 km).
+
+Target force. A number is the same target everywhere. ``"quasi_static"`` is the
+force the pantograph would press with if it stood still at its present height:
+``F_qs = F0 + F_aero(v) - k_roof y_frame`` (N), with the static uplift ``F0``, the
+aerodynamic force at the episode's speed, the stiffness ``k_roof`` of the lowest
+stage's spring (to the roof; 50 N/m for EN 50318) and the controlled pantograph's
+frame displacement from the reference state ``y_frame`` (m; a pantograph's own
+height sensor reads it). Over a stretch, the mean contact force equals the mean
+of ``F_qs`` up to the dampers' and masses' end terms (the chain's force balance),
+so ``F - F_qs`` has the passive run's mean error near zero, and a controller is not
+rewarded for shifting the mean force: its mean shift is its mean actuator force.
+Along a line the wire height puts the frame 30-40 mm above the reference, so the
+passive mean is 1-3 N below 120 N, and a fixed 120 N target asks for that shift
+(measured on three passive 1 km episodes of training lines at 250, 300 and
+325 km/h: EN 50317 means 118.06 to 118.85 N, the mean of ``F_qs`` at the control
+steps within 0.07 to 0.65 N of them).
 
 ``reset(options={"line_seed": S, "speed_kmh": V})`` fixes the episode's line and speed.
 
@@ -141,7 +159,7 @@ class ActivePantographLineEnv(gym.Env):
 
     def __init__(self, line="realistic", line_seeds=None, line_length_m=3000.0, speed_kmh=(250.0, 325.0),
                  pantograph="en50318", simulation="default", actuator="default", control_hz=200.0,
-                 episode_m=None, run_in_m=200.0, target_force_N=120.0, position_error_m=0.0,
+                 episode_m=None, run_in_m=200.0, target_force_N="quasi_static", position_error_m=0.0,
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
                  pantographs=1, spacing_m=200.0, controlled_pantograph="leading"):
@@ -182,7 +200,13 @@ class ActivePantographLineEnv(gym.Env):
         self.control_dt = self.n_sub * dt  # s per env step
         self.episode_m = _positive("episode_m", episode_m, 10.0)
         self.run_in_m = _positive("run_in_m", run_in_m, 0.0)
-        self.target = _positive("target_force_N", target_force_N, 0.0, 1000.0)
+        if isinstance(target_force_N, str):
+            if target_force_N != "quasi_static":
+                raise ValueError(f"target_force_N must be a number in (0, 1000] N or 'quasi_static', "
+                                 f"got {target_force_N!r}")
+            self.target_spec, self._target_N = "quasi_static", None
+        else:
+            self.target_spec = self._target_N = _positive("target_force_N", target_force_N, 0.0, 1000.0)
         if isinstance(position_error_m, bool) or not (isinstance(position_error_m, (int, float, np.integer, np.floating))
                                                       and math.isfinite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
@@ -219,6 +243,8 @@ class ActivePantographLineEnv(gym.Env):
         self._ctrl = 0 if controlled_pantograph == "leading" else self.pantographs - 1
         self._ctrl_off = -self._ctrl * self.spacing_m  # m: the controlled pantograph behind the leading one
         self._p1 = build_pantograph(self.pan_cfg).n_dof  # body DOFs per pantograph (its head first)
+        self._frame_dof = self._ctrl * self._p1 + self._p1 - 1  # the controlled pantograph's lowest stage
+        self._k_roof = float(self.pan_cfg["stages"][-1]["stiffness_N_per_m"])  # N/m, its spring to the roof
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
                                         self.span_length)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
@@ -298,6 +324,7 @@ class ActivePantographLineEnv(gym.Env):
                                   spacing_m=self.spacing_m, start_m=x_ctrl - self.run_in_m - self._ctrl_off,
                                   actuators=[spec])
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
+        self._f_const = float(build_pantograph(self.pan_cfg).constant_force(float(speed) / 3.6).sum())  # N
         self._x_start = x_ctrl - self.run_in_m
         self._done = True  # until _reset_finish
         return int(round(self.run_in_m / (self.sim.speed_ms * self.dt)))
@@ -366,6 +393,13 @@ class ActivePantographLineEnv(gym.Env):
             self._previews[seed] = (x, e, means[span])
         return self._previews[seed]
 
+    @property
+    def target(self) -> float:
+        """The target force now, N (``target_force_N``; see the module doc)."""
+        if self._target_N is not None:
+            return self._target_N
+        return self._f_const - self._k_roof * float(self.sim.S.up[self._frame_dof])
+
     _measured_force = ActivePantographEnv._measured_force  # the same sensor noise, drawn in blocks from np_random
 
     def _obs(self) -> np.ndarray:
@@ -392,6 +426,7 @@ class ActivePantographLineEnv(gym.Env):
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
+                "target_force_N": self.target,
                 "x_m": self.sim.measurements(self._ctrl).x_m, "actuator_force_N": self.sim.actuator_force(0),
                 "action_clipped": self._clipped}
 
