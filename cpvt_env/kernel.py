@@ -57,7 +57,7 @@ KernelData = namedtuple(
     "KernelData",
     [
         "coef",  # (7,) dt, alpha_m, alpha_f, gamma, beta, rayleigh_mass, rayleigh_stiff
-        "MU", "KU",  # (bw+1, n) upper diagonals of the symmetric mass / stiffness: XU[d, i] = X[i, i+d] (0 past row n-1-d)
+        "MU", "ML", "KU", "KL",  # (bw+1, n) mass / stiffness diagonals aligned by row: XU[d, i] = X[i, i+d], XL[d, i] = X[i, i-d]
         "Lrow", "Lcol", "Dinv",  # (bw+1, n) unit-lower LDL^T factor: Lrow[d, i] = L[i, i-d], Lcol[d, i] = L[i+d, i]; (n,) 1/D
         "seg",  # (n_seg, 3) int: the band profile as segments of rows [start, end) with half bandwidth 5 or 7
         "Mp", "Cp", "Kp", "Apinv",  # (p, p) body matrices and inverse effective matrix
@@ -273,47 +273,25 @@ def _contact_geometry(D, S, W, xref):
 # from the values its neighbour left in memory, so results do not depend on the cuts.
 @njit(cache=True, fastmath={"contract"})
 def _matvec5(D, x1, x2, r):
-    """r = -(M x1 + K x2) with the band storage's 5 upper diagonals (zeros where a row has fewer).
-
-    M and K are symmetric, so row i's lower entries X[i, i-d] are the upper ones XU[d, i-d],
-    read d rows after they were first read (from cache: half the memory traffic of separate
-    lower diagonals). The first rows, where i - d < 0, add a zero instead (the same sum)."""
-    MU, KU = D.MU, D.KU
-    n = r.shape[0]
-    for i in range(min(n, 5)):
-        acc = MU[0, i] * x1[BW + i] + KU[0, i] * x2[BW + i]
+    """r = -(M x1 + K x2) with the band storage's 5 diagonals (zeros where a row has fewer)."""
+    MU0, KU0 = D.MU[0], D.KU[0]
+    for i in range(r.shape[0]):
+        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
         for d in range(1, 6):
-            ml = MU[d, i - d] if i >= d else 0.0
-            kl = KU[d, i - d] if i >= d else 0.0
-            acc += (MU[d, i] * x1[BW + i + d] + KU[d, i] * x2[BW + i + d]
-                    + ml * x1[BW + i - d] + kl * x2[BW + i - d])
-        r[i] = -acc
-    for i in range(5, n):
-        acc = MU[0, i] * x1[BW + i] + KU[0, i] * x2[BW + i]
-        for d in range(1, 6):
-            acc += (MU[d, i] * x1[BW + i + d] + KU[d, i] * x2[BW + i + d]
-                    + MU[d, i - d] * x1[BW + i - d] + KU[d, i - d] * x2[BW + i - d])
+            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
+                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
         r[i] = -acc
 
 
 @njit(cache=True, fastmath={"contract"})
 def _matvec7(D, x1, x2, r):
-    """r = -(M x1 + K x2) with the band storage's 7 upper diagonals (as :func:`_matvec5`)."""
-    MU, KU = D.MU, D.KU
-    n = r.shape[0]
-    for i in range(min(n, 7)):
-        acc = MU[0, i] * x1[BW + i] + KU[0, i] * x2[BW + i]
+    """r = -(M x1 + K x2) with the band storage's 7 diagonals (zeros where a row has fewer)."""
+    MU0, KU0 = D.MU[0], D.KU[0]
+    for i in range(r.shape[0]):
+        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
         for d in range(1, 8):
-            ml = MU[d, i - d] if i >= d else 0.0
-            kl = KU[d, i - d] if i >= d else 0.0
-            acc += (MU[d, i] * x1[BW + i + d] + KU[d, i] * x2[BW + i + d]
-                    + ml * x1[BW + i - d] + kl * x2[BW + i - d])
-        r[i] = -acc
-    for i in range(7, n):
-        acc = MU[0, i] * x1[BW + i] + KU[0, i] * x2[BW + i]
-        for d in range(1, 8):
-            acc += (MU[d, i] * x1[BW + i + d] + KU[d, i] * x2[BW + i + d]
-                    + MU[d, i - d] * x1[BW + i - d] + KU[d, i - d] * x2[BW + i - d])
+            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
+                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
         r[i] = -acc
 
 
@@ -923,7 +901,7 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
         bwk = D.Lrow.shape[0] - 1
         if bwk not in (5, 7):
             raise ValueError(where + f"band storage of half bandwidth {bwk}: the kernel has 5 and 7")
-        for name, a in (("MU", D.MU), ("KU", D.KU), ("Lrow", D.Lrow), ("Lcol", D.Lcol)):
+        for name, a in (("MU", D.MU), ("ML", D.ML), ("KU", D.KU), ("KL", D.KL), ("Lrow", D.Lrow), ("Lcol", D.Lcol)):
             if a.shape != (bwk + 1, n):
                 raise ValueError(where + f"{name} has shape {a.shape}, expected ({bwk + 1}, {n})")
         seg = D.seg
@@ -935,12 +913,9 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
             narrow = np.zeros(n, bool)
             for g0, g1, band in seg:
                 narrow[g0:g1] = band == 5
-            wide = np.vstack([X[6:, narrow] for X in (D.MU, D.KU, D.Lrow, D.Lcol)])
+            wide = np.vstack([X[6:, narrow] for X in (D.MU, D.ML, D.KU, D.KL, D.Lrow, D.Lcol)])
             if np.any(wide != 0.0):
                 raise ValueError(where + "a band-5 segment holds rows with diagonals beyond 5")
-        for name, a in (("MU", D.MU), ("KU", D.KU)):  # the matvecs read row i's lower entries as XU[d, i-d]
-            if any(np.any(a[d, n - d:] != 0.0) for d in range(1, bwk + 1)):
-                raise ValueError(where + f"{name}: upper diagonal d must be zero in its last d columns")
         if D.Dinv.shape != (n,):
             raise ValueError(where + "Dinv does not match the beam DOFs")
         for name, a in (("vp", S.vp), ("ap", S.ap), ("apnew", S.apnew), ("fconst", S.fconst), ("fext", S.fext),
