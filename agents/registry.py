@@ -13,8 +13,11 @@ from .sb3 import SB3Controller
 
 # the shipped controller in the safe form (agents/safe_model.py): weights, settings and statistics, no pickle
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
-# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedule
+# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedule,
+# batched line envs, quasi-static force target
 PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "model.policy.pt"
+# the earlier line controller (agents/pretrained_line_v1/README.md): one env, a fixed 120 N target; for comparison
+PRETRAINED_LINE_V1 = Path(__file__).resolve().parent / "pretrained_line_v1" / "model.policy.pt"
 
 
 def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = None):
@@ -52,11 +55,12 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         if not path.is_file():
             raise FileNotFoundError(f"pretrained schedule missing: {path}")
         return FeedforwardSchedule.load(path)
-    if name == "pretrained-line":
-        if not PRETRAINED_LINE.is_file():
-            raise FileNotFoundError(f"pretrained line model missing: {PRETRAINED_LINE} "
-                                    "(agents/pretrained_line/README.md says how to rebuild it)")
-        return SB3Controller(PRETRAINED_LINE)  # never a pickle
+    if name in ("pretrained-line", "pretrained-line-v1"):
+        path = PRETRAINED_LINE if name == "pretrained-line" else PRETRAINED_LINE_V1
+        if not path.is_file():
+            raise FileNotFoundError(f"pretrained line model missing: {path} "
+                                    f"({path.parent.relative_to(path.parents[2])}/README.md says how to rebuild it)")
+        return SB3Controller(path)  # never a pickle
     if name in ("pretrained", "pretrained-en50318"):
         if not PRETRAINED.is_file():
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
@@ -69,7 +73,7 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
-                     "pretrained (= pretrained-en50318), pretrained-line, "
+                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v1, "
                      "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 

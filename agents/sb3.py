@@ -7,11 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cpvt_env import LINE_ENV_ID
 from cpvt_env.envs import is_line_env
 from cpvt_env.errors import InputError
 
 from .base import Controller
 from .residual import residual_command, with_feedforward
+
+PRE_QUASI_STATIC_TARGET_N = 120.0  # N: the line env's default target_force_N until 2026-12-19
 
 
 class SB3Controller(Controller):
@@ -51,6 +54,7 @@ class SB3Controller(Controller):
         else:
             self._load_pickled(stem)
         self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
+        self.env_id = None  # the env it was trained on, where its run says so
         if self._zoo is not None:  # an rl-zoo3 run: env options from its config.yml / args.yml
             self.env_kwargs = zoo_env_kwargs(self._zoo)
             return
@@ -66,6 +70,11 @@ class SB3Controller(Controller):
             if not isinstance(cfg, dict):
                 raise InputError(f"{cfg_path}: not a training config (a mapping)")
             self.env_kwargs = dict(cfg.get("env_kwargs") or {})
+            self.env_id = cfg.get("env_id")
+            if self.env_id == LINE_ENV_ID and "target_force_N" not in self.env_kwargs:
+                # trained before 2026-12-19, when the line env's default target was a fixed 120 N
+                # (training runs now write the target they used); its observation keeps that target
+                self.env_kwargs["target_force_N"] = PRE_QUASI_STATIC_TARGET_N
             if cfg.get("residual"):
                 from .line_schedule import load_schedule
 

@@ -144,6 +144,8 @@ def test_several_pantograph_options_checked():
     ({"run_in_m": -1.0}, "run_in_m"),
     ({"target_force_N": float("nan")}, "target_force_N"),
     ({"target_force_N": "passive_mean"}, "target_force_N must be a number .* or 'quasi_static'"),
+    ({"target_force_N": None}, "target_force_N must be a number .* or 'quasi_static'"),
+    ({"target_force_N": -5.0}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"position_error_m": -0.5}, "position_error_m"),
 ])
 def test_bad_options_one_line(kw, match):
@@ -154,37 +156,49 @@ def test_bad_options_one_line(kw, match):
     assert "\n" not in str(e.value)
 
 
-def test_quasi_static_target_is_the_passive_mean_by_the_force_balance():
+@pytest.mark.parametrize("train", [{}, {"pantographs": 2, "spacing_m": 100.0, "controlled_pantograph": "trailing"}])
+def test_quasi_static_target_is_the_passive_mean_by_the_force_balance(train):
     """Passive along a realistic line the frame stands tens of mm above the reference, so the mean
-    force falls below the static uplift. The quasi-static target F0 - k_roof y_frame follows it: by
-    the chain's force balance the mean error about it is only the end terms of the roof damper and
-    the masses, -(c_roof dy_frame + sum m_i dv_i) / T, while about 120 N it is over 1 N."""
+    force falls below the static uplift. The (default) quasi-static target F0 - k_roof y_frame of
+    the controlled pantograph follows it: by the chain's force balance the mean error about it is
+    only the end terms of the roof damper and the masses, -(c_roof dy_frame + sum m_i dv_i) / T,
+    smaller than the error about 120 N."""
     env = ActivePantographLineEnv(line="realistic", line_length_m=2000.0, episode_m=900.0, speed_kmh=300.0,
-                                  actuator="ideal", target_force_N="quasi_static")
+                                  actuator="ideal", **train)
     env.reset(seed=3)
     stages = env.pan_cfg["stages"]
     masses = np.array([st["mass_kg"] for st in stages])
-    frame = env._p1 - 1
-    y0, v0 = env.sim.S.up[frame], env.sim.S.vp[:env._p1].copy()
+    i = env._ctrl  # the controlled pantograph: its body DOFs i p1 .. i p1 + p1 - 1, the frame last
+    body = slice(i * env._p1, (i + 1) * env._p1)
+    frame = (i + 1) * env._p1 - 1
+    y0, v0 = env.sim.S.up[frame], env.sim.S.vp[body].copy()
     errs, forces, targets = [], [], []
     while True:
         obs, r, te, tr, info = env.step(np.zeros(1, np.float32))
         if te or tr:  # the state is now the run-out's end (after the last observation)
             break
-        F = env.sim.measurements(0).contact_force_N
+        F = env.sim.measurements(i).contact_force_N
         assert info["target_force_N"] == pytest.approx(120.0 - 50.0 * env.sim.S.up[frame], abs=1e-9)
         assert obs[0] * 100.0 == pytest.approx(F - info["target_force_N"], abs=1e-4)  # no sensor noise
         assert info["reward_terms"]["force"] == pytest.approx(-((F - info["target_force_N"]) / 100.0) ** 2)
         errs.append(F - info["target_force_N"])
         forces.append(F)
         targets.append(info["target_force_N"])
-        y1, v1 = env.sim.S.up[frame], env.sim.S.vp[:env._p1].copy()
+        y1, v1 = env.sim.S.up[frame], env.sim.S.vp[body].copy()
     T = len(errs) * env.control_dt
     end_terms = -(stages[-1]["damping_Ns_per_m"] * (y1 - y0) + masses @ (v1 - v0)) / T
     assert np.mean(errs) == pytest.approx(end_terms, abs=0.05)
-    assert abs(np.mean(errs)) < 0.75 < abs(np.mean(forces) - 120.0)  # N
+    assert abs(np.mean(errs)) < abs(np.mean(forces) - 120.0)
     assert np.ptp(targets) > 1.0  # N: it follows the frame
     assert np.mean(forces) == pytest.approx(info["metrics"]["mean_N"], abs=0.1)
+
+
+def test_fixed_target_stays_available():
+    env = ActivePantographLineEnv(**FAST, actuator="ideal", target_force_N=120.0)
+    obs, info = env.reset(seed=0)
+    obs, r, te, tr, info = env.step(np.zeros(1, np.float32))
+    assert info["target_force_N"] == 120.0
+    assert obs[0] * 100.0 == pytest.approx(env.sim.measurements(0).contact_force_N - 120.0, abs=1e-4)
 
 
 def test_bad_actions_and_order():

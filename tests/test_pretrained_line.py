@@ -7,17 +7,18 @@ import pytest
 import cpvt_env  # noqa: F401  (registers the ids)
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.evaluate_episode import run_episode
-from cpvt_agents.registry import PRETRAINED_LINE
+from cpvt_agents.registry import PRETRAINED_LINE, PRETRAINED_LINE_V1
 
 LINE = "cpvt_env/ActivePantographLine-v0"
 pytestmark = pytest.mark.skipif(not PRETRAINED_LINE.is_file(), reason="no shipped line controller")
 
 
-def test_shipped_files_are_data_and_small():
-    files = sorted(p.name for p in PRETRAINED_LINE.parent.iterdir())
+@pytest.mark.parametrize("model", [PRETRAINED_LINE, PRETRAINED_LINE_V1])
+def test_shipped_files_are_data_and_small(model):
+    files = sorted(p.name for p in model.parent.iterdir())
     assert not [f for f in files if f.endswith((".pkl", ".zip"))]  # no pickle
     assert {"model.policy.pt", "model.json", "model.norm.npz", "config.yaml", "feedforward_schedule.npz"} <= set(files)
-    assert sum(p.stat().st_size for p in PRETRAINED_LINE.parent.iterdir()) < 5 * 2**20
+    assert sum(p.stat().st_size for p in model.parent.iterdir()) < 5 * 2**20
 
 
 def test_runs_on_a_test_line_and_beats_passive():
@@ -50,3 +51,18 @@ def test_on_a_catenary_env_its_schedule_is_refitted_there():
     line_env = gym.make(LINE, **dict(ctrl.env_options(), episode_m=100.0, line_length_m=2000.0, run_in_m=50.0))
     ctrl.fit(line_env)
     assert ctrl.schedule is shipped
+
+
+def test_each_line_model_keeps_the_target_it_was_trained_with():
+    """The shipped one was trained on the quasi-static target (its config says so); v1 was trained
+    before that default and its run's config has no target_force_N, so on the line env it keeps
+    the fixed 120 N it was trained with. On a catenary env a line model meets that env's default
+    (passive_mean), as before."""
+    from cpvt_train.benchmark import controller_options
+
+    for name, target in (("pretrained-line", "quasi_static"), ("pretrained-line-v1", 120.0)):
+        ctrl = make_controller(name, env_id=LINE)
+        assert ctrl.env_id == LINE
+        assert ctrl.env_options()["target_force_N"] == target
+        assert controller_options(ctrl, LINE)["target_force_N"] == target
+        assert "target_force_N" not in controller_options(ctrl, "cpvt_env/ActivePantograph-v0")

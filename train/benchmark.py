@@ -143,8 +143,10 @@ def controller_options(ctrl, env_id: str) -> dict:
     kw = dict(ctrl.env_options())
     if env_id == LINE_ENV_ID:
         return kw
-    if kw.get("target_force_N") == "quasi_static":  # the line env's target; on the catenary envs their default
-        del kw["target_force_N"]  # passive_mean is its stretch mean (the force balance: cpvt_env.envs.line_env)
+    if getattr(ctrl, "env_id", None) == LINE_ENV_ID:
+        # the line env's target (quasi-static, or the fixed 120 N of earlier runs): on the catenary envs a
+        # line model meets their default passive_mean, the stretch mean of the quasi-static force
+        kw.pop("target_force_N", None)
     return {k: v for k, v in kw.items() if k not in LINE_ONLY}
 
 

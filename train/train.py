@@ -519,12 +519,22 @@ def _check_seeds_not_test(cfg: dict, seed: int) -> None:
                              f"reserved for cpvt benchmark; choose a seed below {TEST_SEEDS.start - EVAL_SEED_OFFSET - 1000}")
 
 
+def _line_env_default(option: str):
+    """The line env's default for ``option`` (its signature)."""
+    from cpvt_env.envs.line_env import ActivePantographLineEnv
+
+    return inspect.signature(ActivePantographLineEnv.__init__).parameters[option].default
+
+
 def train(config: str, timesteps: int | None = None, seed: int | None = None, out: str | None = None,
           resume: str | None = None, progress: bool = True, overwrite: bool = False) -> Path:
     """Checks everything, then trains (see the module docstring); returns the final model's path.
     ``seed`` defaults to 0, or with ``resume`` to the resumed run's seed (another one is refused)."""
     cfg = load_train_config(config)
     src = cfg.get("_source", config)
+    if cfg["env_id"] == LINE_ENV_ID:  # the run's config.yaml records the target it trains on, default or not
+        cfg["env_kwargs"] = dict(cfg["env_kwargs"])
+        cfg["env_kwargs"].setdefault("target_force_N", _line_env_default("target_force_N"))
     if resume:
         prev = None
         with contextlib.suppress(OSError, yaml.YAMLError, TypeError, KeyError, ValueError):

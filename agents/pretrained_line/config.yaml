@@ -1,6 +1,7 @@
-config: td3_residual_line
+config: td3_residual_line_qs
 description: TD3 residual over the line-indexed ILC schedule on randomised realistic
-  lines (actuator and position error randomised)
+  lines (actuator and position error randomised), two line envs batched, quasi-static
+  force target
 algo: td3
 env_id: cpvt_env/ActivePantographLine-v0
 env_kwargs:
@@ -12,7 +13,7 @@ env_kwargs:
   - 195.0
   - 330.0
   final_metrics: false
-  target_force_N: 120.0
+  target_force_N: quasi_static
   preview_m:
   - 2.0
   - 4.0
@@ -32,8 +33,8 @@ env_kwargs:
     sensor_noise_N:
     - 1.0
     - 5.0
-n_envs: 1
-vec_env: dummy
+n_envs: 2
+vec_env: batched
 normalize_obs: true
 n_timesteps: 120000
 policy: MlpPolicy
@@ -43,7 +44,7 @@ hyperparams:
   batch_size: 256
   gamma: 0.95
   train_freq: 1
-  gradient_steps: 1
+  gradient_steps: 2
   learning_starts: 2000
   noise_type: normal
   noise_std: 0.1

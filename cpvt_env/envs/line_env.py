@@ -93,11 +93,15 @@ force the pantograph would press with if it stood still at its present height:
 ``F_qs = F0 + F_aero(v) - k_roof y_frame`` (N), with the static uplift ``F0``, the
 aerodynamic force at the episode's speed, the stiffness ``k_roof`` of the lowest
 stage's spring (to the roof; 50 N/m for EN 50318) and the controlled pantograph's
-frame displacement from the reference state ``y_frame`` (m; a pantograph's own
-height sensor reads it). Over a stretch, the mean contact force equals the mean
-of ``F_qs`` up to the dampers' and masses' end terms (the chain's force balance),
-so ``F - F_qs`` has the passive run's mean error near zero, and a controller is not
-rewarded for shifting the mean force: its mean shift is its mean actuator force.
+frame displacement ``y_frame`` (m) from the reference state (the head at the design
+wire height; not the observation's ``frame_disp_m``, which is from the episode's
+start; on a train the pantograph's extension, which its height sensor reads). Over
+a stretch of length ``T`` the chain's force balance gives
+``mean F = mean F_qs - (c_roof dy_frame + sum_i m_i dv_i) / T`` (the roof damper's and
+the masses' end terms, about 0.5 N over 1 km at 300 km/h), so the passive run's mean
+error about ``F_qs`` is near zero, and a controller is not rewarded for shifting the
+mean force: its mean shift is its mean actuator force, up to ``k_roof`` times the
+frame's mean rise (0.05 N per mm).
 Along a line the wire height puts the frame 30-40 mm above the reference, so the
 passive mean is 1-3 N below 120 N, and a fixed 120 N target asks for that shift
 (measured on three passive 1 km episodes of training lines at 250, 300 and
@@ -200,13 +204,14 @@ class ActivePantographLineEnv(gym.Env):
         self.control_dt = self.n_sub * dt  # s per env step
         self.episode_m = _positive("episode_m", episode_m, 10.0)
         self.run_in_m = _positive("run_in_m", run_in_m, 0.0)
-        if isinstance(target_force_N, str):
-            if target_force_N != "quasi_static":
-                raise ValueError(f"target_force_N must be a number in (0, 1000] N or 'quasi_static', "
-                                 f"got {target_force_N!r}")
+        if target_force_N == "quasi_static":
             self.target_spec, self._target_N = "quasi_static", None
         else:
-            self.target_spec = self._target_N = _positive("target_force_N", target_force_N, 0.0, 1000.0)
+            try:
+                self.target_spec = self._target_N = _positive("target_force_N", target_force_N, 0.0, 1000.0)
+            except ValueError:
+                raise ValueError(f"target_force_N must be a number in (0, 1000] N or 'quasi_static', "
+                                 f"got {target_force_N!r}") from None
         if isinstance(position_error_m, bool) or not (isinstance(position_error_m, (int, float, np.integer, np.floating))
                                                       and math.isfinite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
@@ -324,7 +329,7 @@ class ActivePantographLineEnv(gym.Env):
                                   spacing_m=self.spacing_m, start_m=x_ctrl - self.run_in_m - self._ctrl_off,
                                   actuators=[spec])
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
-        self._f_const = float(build_pantograph(self.pan_cfg).constant_force(float(speed) / 3.6).sum())  # N
+        self._f_const = float(build_pantograph(self.pan_cfg).constant_force(self.sim.speed_ms).sum())  # N
         self._x_start = x_ctrl - self.run_in_m
         self._done = True  # until _reset_finish
         return int(round(self.run_in_m / (self.sim.speed_ms * self.dt)))
@@ -400,6 +405,11 @@ class ActivePantographLineEnv(gym.Env):
             return self._target_N
         return self._f_const - self._k_roof * float(self.sim.S.up[self._frame_dof])
 
+    def _finite_target(self):
+        """The target (N) for ``info``; None after a blow-up (the state is not finite then)."""
+        t = self.target
+        return t if math.isfinite(t) else None
+
     _measured_force = ActivePantographEnv._measured_force  # the same sensor noise, drawn in blocks from np_random
 
     def _obs(self) -> np.ndarray:
@@ -426,7 +436,7 @@ class ActivePantographLineEnv(gym.Env):
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
-                "target_force_N": self.target,
+                "target_force_N": self._finite_target(),
                 "x_m": self.sim.measurements(self._ctrl).x_m, "actuator_force_N": self.sim.actuator_force(0),
                 "action_clipped": self._clipped}
 
