@@ -57,7 +57,7 @@ KernelData = namedtuple(
     "KernelData",
     [
         "coef",  # (7,) dt, alpha_m, alpha_f, gamma, beta, rayleigh_mass, rayleigh_stiff
-        "MU", "ML", "KU", "KL",  # (bw+1, n) mass / stiffness diagonals aligned by row: XU[d, i] = X[i, i+d], XL[d, i] = X[i, i-d]
+        "MU", "KU",  # (bw+1, BW+n) upper diagonals of the symmetric mass / stiffness: XU[d, BW+i] = X[i, i+d]; 0 in the first BW columns and past row n-1-d
         "Lrow", "Lcol", "Dinv",  # (bw+1, n) unit-lower LDL^T factor: Lrow[d, i] = L[i, i-d], Lcol[d, i] = L[i+d, i]; (n,) 1/D
         "seg",  # (n_seg, 3) int: the band profile as segments of rows [start, end) with half bandwidth 5 or 7
         "Mp", "Cp", "Kp", "Apinv",  # (p, p) body matrices and inverse effective matrix
@@ -273,25 +273,32 @@ def _contact_geometry(D, S, W, xref):
 # from the values its neighbour left in memory, so results do not depend on the cuts.
 @njit(cache=True, fastmath={"contract"})
 def _matvec5(D, x1, x2, r):
-    """r = -(M x1 + K x2) with the band storage's 5 diagonals (zeros where a row has fewer)."""
-    MU0, KU0 = D.MU[0], D.KU[0]
+    """r = -(M x1 + K x2) with the band storage's 5 upper diagonals (zeros where a row has fewer).
+
+    M and K are symmetric, so row i's lower entries X[i, i-d] are the upper ones of row i-d,
+    read d rows after they were first read (from cache: half the memory traffic of separate
+    lower diagonals). The storage is padded like x1 and x2: row i in column BW + i, the first
+    BW columns zero (so the first rows add zeros, with no branch in the loop)."""
+    MU, KU = D.MU, D.KU
     for i in range(r.shape[0]):
-        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
+        c = BW + i
+        acc = MU[0, c] * x1[c] + KU[0, c] * x2[c]
         for d in range(1, 6):
-            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
-                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
+            acc += (MU[d, c] * x1[c + d] + KU[d, c] * x2[c + d]
+                    + MU[d, c - d] * x1[c - d] + KU[d, c - d] * x2[c - d])
         r[i] = -acc
 
 
 @njit(cache=True, fastmath={"contract"})
 def _matvec7(D, x1, x2, r):
-    """r = -(M x1 + K x2) with the band storage's 7 diagonals (zeros where a row has fewer)."""
-    MU0, KU0 = D.MU[0], D.KU[0]
+    """r = -(M x1 + K x2) with the band storage's 7 upper diagonals (as :func:`_matvec5`)."""
+    MU, KU = D.MU, D.KU
     for i in range(r.shape[0]):
-        acc = MU0[i] * x1[BW + i] + KU0[i] * x2[BW + i]
+        c = BW + i
+        acc = MU[0, c] * x1[c] + KU[0, c] * x2[c]
         for d in range(1, 8):
-            acc += (D.MU[d, i] * x1[BW + i + d] + D.KU[d, i] * x2[BW + i + d]
-                    + D.ML[d, i] * x1[BW + i - d] + D.KL[d, i] * x2[BW + i - d])
+            acc += (MU[d, c] * x1[c + d] + KU[d, c] * x2[c + d]
+                    + MU[d, c - d] * x1[c - d] + KU[d, c - d] * x2[c - d])
         r[i] = -acc
 
 
@@ -901,9 +908,9 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
         bwk = D.Lrow.shape[0] - 1
         if bwk not in (5, 7):
             raise ValueError(where + f"band storage of half bandwidth {bwk}: the kernel has 5 and 7")
-        for name, a in (("MU", D.MU), ("ML", D.ML), ("KU", D.KU), ("KL", D.KL), ("Lrow", D.Lrow), ("Lcol", D.Lcol)):
-            if a.shape != (bwk + 1, n):
-                raise ValueError(where + f"{name} has shape {a.shape}, expected ({bwk + 1}, {n})")
+        for name, a, cols in (("MU", D.MU, BW + n), ("KU", D.KU, BW + n), ("Lrow", D.Lrow, n), ("Lcol", D.Lcol, n)):
+            if a.shape != (bwk + 1, cols):
+                raise ValueError(where + f"{name} has shape {a.shape}, expected ({bwk + 1}, {cols})")
         seg = D.seg
         if seg.ndim != 2 or seg.shape[1] != 3 or seg.shape[0] < 1 or seg[0, 0] != 0 or seg[-1, 1] != n \
                 or np.any(seg[1:, 0] != seg[:-1, 1]) or np.any(seg[:, 1] <= seg[:, 0]) \
@@ -913,9 +920,13 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
             narrow = np.zeros(n, bool)
             for g0, g1, band in seg:
                 narrow[g0:g1] = band == 5
-            wide = np.vstack([X[6:, narrow] for X in (D.MU, D.ML, D.KU, D.KL, D.Lrow, D.Lcol)])
+            wide = np.vstack([X[6:, narrow] for X in (D.MU[:, BW:], D.KU[:, BW:], D.Lrow, D.Lcol)])
             if np.any(wide != 0.0):
                 raise ValueError(where + "a band-5 segment holds rows with diagonals beyond 5")
+        for name, a in (("MU", D.MU), ("KU", D.KU)):  # the matvecs read row i's lower entries as XU[d, BW+i-d]
+            if np.any(a[:, :BW] != 0.0) or any(np.any(a[d, BW + n - d:] != 0.0) for d in range(1, bwk + 1)):
+                raise ValueError(where + f"{name}: the padding columns and the last d columns of diagonal d "
+                                         "must be zero")
         if D.Dinv.shape != (n,):
             raise ValueError(where + "Dinv does not match the beam DOFs")
         for name, a in (("vp", S.vp), ("ap", S.ap), ("apnew", S.apnew), ("fconst", S.fconst), ("fext", S.fext),

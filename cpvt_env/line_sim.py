@@ -105,15 +105,11 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     sub = band_block(sysk.Ab, a, b)
     L = _ldl(sla.cholesky_banded(sub, lower=True))
     band = {}
-    for name in ("MU", "KU"):
-        arr = getattr(D, name)[:, a:b].copy()
+    for name in ("MU", "KU"):  # padded as the kernel stores them (BW zero columns in front)
+        arr = np.zeros((bwk + 1, BW + n))
+        arr[:, BW:] = getattr(D, name)[:, BW + a:BW + b]
         for d in range(1, bwk + 1):
-            arr[d, n - d:] = 0.0
-        band[name] = arr
-    for name in ("ML", "KL"):
-        arr = getattr(D, name)[:, a:b].copy()
-        for d in range(1, bwk + 1):
-            arr[d, :d] = 0.0
+            arr[d, BW + n - d:] = 0.0
         band[name] = arr
     seg = []
     for s0, s1, bd in D.seg:
@@ -475,7 +471,9 @@ class LineSimulation:
             ln_ptr.append(ln_ptr[-1] + len(parts["xn"][-1]))
         for k in active:
             d, off, nk = datas[k], offs[k], datas[k].Dinv.shape[0]
-            for f in ("MU", "ML", "KU", "KL", "Lrow", "Lcol"):
+            for f in ("MU", "KU"):  # without their padding; the stack's is added once
+                parts[f].append(band(getattr(d, f)[:, BW:]))
+            for f in ("Lrow", "Lcol"):
                 parts[f].append(band(getattr(d, f)))
             parts["Dinv"].append(d.Dinv)
             seg = d.seg.copy()
@@ -493,7 +491,8 @@ class LineSimulation:
         c_dof = np.tile(first.c_dof, self.n_slots)
         D = KernelData(
             coef=first.coef, seg=np.concatenate(parts["seg"]),
-            **{f: np.concatenate(parts[f], axis=1) for f in ("MU", "ML", "KU", "KL", "Lrow", "Lcol")},
+            **{f: np.concatenate([np.zeros((bwk + 1, BW))] + parts[f], axis=1) for f in ("MU", "KU")},
+            **{f: np.concatenate(parts[f], axis=1) for f in ("Lrow", "Lcol")},
             Dinv=np.concatenate(parts["Dinv"]), Mp=first.Mp, Cp=first.Cp, Kp=first.Kp, Apinv=first.Apinv,
             xn=np.concatenate(parts["xn"]), ln_dof=np.concatenate(parts["ln_dof"]),
             ln_ptr=np.array(ln_ptr, np.int64), zs=np.concatenate(parts["zs"]),

@@ -74,7 +74,7 @@ class CoupledSystem:
         seg = band_segments(abs(sp.csr_matrix(st.M)) + abs(sp.csr_matrix(st.K)), bwk)  # no cancellation in the pattern
         self.data = KernelData(
             coef=np.array([dt, ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta, alpha, beta]),
-            **_row_aligned(Mb, "M"), **_row_aligned(Kb, "K"), **_ldl(Lb), seg=seg,
+            MU=_upper_diagonals(Mb), KU=_upper_diagonals(Kb), **_ldl(Lb), seg=seg,
             Mp=np.array(bd.M, float), Cp=np.array(bd.C, float), Kp=np.array(bd.K, float), Apinv=Apinv,
             xn=st.x.copy(), ln_dof=st.line_dofs.copy(), ln_ptr=np.array([0, st.n_node], np.int64),
             zs=st.z_contact.copy(), Zc_start=Zc_start, Zc=Zc, Zd_start=Zd_start, Zd=Zd,
@@ -547,15 +547,16 @@ def band_segments(A: sp.spmatrix, bwk: int) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
-def _row_aligned(B: np.ndarray, name: str) -> dict:
-    """Symmetric banded ``B[d, i] = A[i, i+d]`` to row-aligned upper/lower diagonals."""
+def _upper_diagonals(B: np.ndarray) -> np.ndarray:
+    """Symmetric banded ``B[d, i] = A[i, i+d]`` as the kernel's ``MU``/``KU`` (it reads the
+    lower entries from them): padded with ``BW`` zero columns in front, like the kernel's
+    vectors, and the entries past the last row (``[d, n-d:]``) zeroed. Shape (b, BW + n)."""
     n = B.shape[1]
-    U = B.copy()
-    L = np.zeros_like(B)
+    U = np.zeros((B.shape[0], BW + n))
+    U[:, BW:] = B
     for d in range(1, B.shape[0]):
-        U[d, n - d:] = 0.0
-        L[d, d:] = B[d, :n - d]
-    return {f"{name}U": U, f"{name}L": L}
+        U[d, BW + n - d:] = 0.0
+    return U
 
 
 def _ldl(Lb: np.ndarray) -> dict:

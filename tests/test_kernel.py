@@ -73,3 +73,20 @@ def test_static_start_is_an_equilibrium(en_cat, en_pan, sim_default, uplift_N, x
     assert np.all((S.slack == 1) == (eps != 0))
     if uplift_N >= 900:
         assert S.slack.sum() >= 1
+
+
+def test_check_run_refuses_upper_diagonals_that_reach_past_the_last_row(en_cat, en_pan, sim_default):
+    """The matvecs read row i's lower band entries from the upper diagonals (XU[d, BW+i-d]) and
+    rely on zero padding columns and XU[d, BW+n-d:] = 0; a run whose storage breaks that is
+    refused before the kernel."""
+    from cpvt_env.kernel import check_run
+
+    sim = Simulation(short_system(en_cat, en_pan, sim_default, 120.0), 300.0, start_m=10.0)
+    Ds, Ss, Hs, A, L = sim.run_tuple()
+    check_run(Ds, Ss, Hs, A, L)
+    for name in ("MU", "KU"):
+        for col in (-1, 0):  # the last column of diagonal 3, a padding column
+            bad = getattr(Ds[0], name).copy()
+            bad[3, col] = 1.0
+            with pytest.raises(ValueError, match=f"{name}: the padding columns and the last d columns"):
+                check_run((Ds[0]._replace(**{name: bad}),) + tuple(Ds[1:]), Ss, Hs, A, L)
