@@ -102,11 +102,12 @@ the masses' end terms, about 0.5 N over 1 km at 300 km/h), so the passive run's 
 error about ``F_qs`` is near zero, and a controller is not rewarded for shifting the
 mean force: its mean shift is its mean actuator force, up to ``k_roof`` times the
 frame's mean rise (0.05 N per mm).
-Along a line the wire height puts the frame 30-40 mm above the reference, so the
-passive mean is 1-3 N below 120 N, and a fixed 120 N target asks for that shift
+Along a line the wire height puts the frame tens of mm above the reference, so the
+passive mean is below 120 N, and a fixed 120 N target asks for that shift
 (measured on three passive 1 km episodes of training lines at 250, 300 and
-325 km/h: EN 50317 means 118.06 to 118.85 N, the mean of ``F_qs`` at the control
-steps within 0.07 to 0.65 N of them).
+325 km/h: the frame 34-37 mm up on average, EN 50317 means 118.06 to 118.85 N, the
+mean of ``F_qs`` at the control steps within 0.07 to 0.65 N of them; the passive
+means of the benchmark's test rows range over 116.1 to 119.0 N).
 
 ``reset(options={"line_seed": S, "speed_kmh": V})`` fixes the episode's line and speed.
 
