@@ -146,6 +146,7 @@ def test_several_pantograph_options_checked():
     ({"target_force_N": "passive_mean"}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"target_force_N": None}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"target_force_N": -5.0}, "target_force_N must be a number .* or 'quasi_static'"),
+    ({"target_force_N": np.array([120.0, 130.0])}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"position_error_m": -0.5}, "position_error_m"),
 ])
 def test_bad_options_one_line(kw, match):

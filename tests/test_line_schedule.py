@@ -111,3 +111,27 @@ def test_catenary_env_render_modes_still_reach_gymnasium():
     with pytest.raises(ValueError, match="line env's options apply: catenary") as e:
         gym.make("cpvt_env/ActivePantograph-v0", line="ideal", catenary="en50318")
     assert "\n" not in str(e.value)
+
+
+def test_resuming_a_line_run_from_before_the_quasi_static_default(tmp_path):
+    """A line run whose config.yaml has no target_force_N trained on the fixed 120 N of then:
+    it resumes with a config that pins 120 N, and a config on another target is refused in one
+    line that names the option."""
+    import yaml
+
+    from cpvt_train.config import load_train_config
+    from cpvt_env.errors import ConfigError
+    from cpvt_train.train import _check_resume
+
+    cfg = load_train_config("td3_residual_line")  # pins target_force_N: 120.0
+    old = {k: v for k, v in cfg.items() if k != "_source"}
+    old["env_kwargs"] = {k: v for k, v in cfg["env_kwargs"].items() if k != "target_force_N"}
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "rl_model_10_steps.complete.json").write_text('{"files": []}')
+    (run / "config.yaml").write_text(yaml.safe_dump(old))
+    assert _check_resume(cfg, "cfg", run).name == "rl_model_10_steps"
+    other = dict(cfg, env_kwargs=dict(cfg["env_kwargs"], target_force_N="quasi_static"))
+    with pytest.raises(ConfigError, match=r"env_kwargs differs .*\(in target_force_N\)") as e:
+        _check_resume(other, "cfg", run)
+    assert "\n" not in str(e.value)

@@ -114,7 +114,8 @@ def _cmd_benchmark(args) -> int:
         if kw.get("final_metrics") is False:
             raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
         try:
-            _check_env_options(case["env"], kw, case["speeds_kmh"])
+            _check_env_options(case["env"], kw, case["speeds_kmh"],
+                               where=(f"{args.suite}: env_kwargs/actuator", f"{args.suite}: speeds_kmh"))
         except InputError as exc:
             raise InputError(f"case {case['name']}: {exc}") from None
     seeds = _seed_list(args.seeds) if args.seeds is not None else None
@@ -198,9 +199,11 @@ def _cmd_evaluate(args) -> int:
     return EXIT_OK
 
 
-def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
+def _check_env_options(env_id: str, env_kwargs: dict, speeds,
+                       where: tuple = ("--env-kwargs/--actuator/--catenary", "--speeds")) -> None:
     """Builds the env once with the options (one-line errors for a bad option) and checks every
-    speed against the catenary's wave speed, before any row runs."""
+    speed against the catenary's wave speed, before any row runs. ``where``: what the messages
+    name as the options' and the speeds' source."""
     import gymnasium as gym
 
     from cpvt_env.envs import is_line_env
@@ -211,9 +214,9 @@ def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
         try:
             env = gym.make(env_id, **dict(env_kwargs, speed_kmh=float(max(speeds))))
         except CpvtError as exc:
-            raise InputError(f"--env-kwargs/--actuator/--catenary/--speeds: {exc}") from None
+            raise InputError(f"{where[0]}/{where[1]}: {exc}") from None
         except (ValueError, TypeError) as exc:
-            raise InputError(f"--env-kwargs/--actuator/--catenary: {str(exc).splitlines()[0]}") from None
+            raise InputError(f"{where[0]}: {str(exc).splitlines()[0]}") from None
         if is_line_env(env):  # the line env checks each line's wave speed at reset
             env.close()
             return
@@ -223,6 +226,6 @@ def _check_env_options(env_id: str, env_kwargs: dict, speeds) -> None:
             try:
                 check_speed(cat, float(v), warn=False)
             except InputError as exc:
-                raise InputError(f"--speeds: {exc}") from None
+                raise InputError(f"{where[1]}: {exc}") from None
 
 

@@ -493,10 +493,21 @@ def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
         from cpvt_env.config import read_yaml_file
 
         old = read_yaml_file(old_cfg_path) or {}
+        if old.get("env_id") == LINE_ENV_ID and isinstance(old.get("env_kwargs"), dict) \
+                and "target_force_N" not in old["env_kwargs"]:
+            # a line run from before the quasi-static default trained on the fixed 120 N of then
+            from cpvt_agents.sb3 import PRE_QUASI_STATIC_TARGET_N
+
+            old["env_kwargs"] = dict(old["env_kwargs"], target_force_N=PRE_QUASI_STATIC_TARGET_N)
         for k in RESUME_KEYS:
             if k in old and _plain(old.get(k)) != _plain(cfg.get(k)):
-                raise ConfigError(f"{src}: {k} differs from the resumed run's ({old_cfg_path}); "
-                                  "resume with the same config")
+                diff = ""
+                if isinstance(old.get(k), dict) and isinstance(cfg.get(k), dict):
+                    keys = sorted(str(x) for x in set(old[k]) | set(cfg[k])
+                                  if _plain(old[k].get(x)) != _plain(cfg[k].get(x)))
+                    diff = f" (in {', '.join(keys)})" if keys else ""
+                raise ConfigError(f"{src}: {k} differs from the resumed run's ({old_cfg_path}){diff}; "
+                                  "resume with the config the run was trained with")
     return stem
 
 

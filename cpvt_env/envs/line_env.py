@@ -205,7 +205,7 @@ class ActivePantographLineEnv(gym.Env):
         self.control_dt = self.n_sub * dt  # s per env step
         self.episode_m = _positive("episode_m", episode_m, 10.0)
         self.run_in_m = _positive("run_in_m", run_in_m, 0.0)
-        if target_force_N == "quasi_static":
+        if isinstance(target_force_N, str) and target_force_N == "quasi_static":
             self.target_spec, self._target_N = "quasi_static", None
         else:
             try:
