@@ -17,6 +17,16 @@ from .residual import residual_command, with_feedforward
 PRE_QUASI_STATIC_TARGET_N = 120.0  # N: the line env's default target_force_N until 2026-12-19
 
 
+def run_env_kwargs(cfg: dict) -> dict:
+    """The env options a training run's config (``config.yaml``) trained with: its
+    ``env_kwargs``, with the fixed 120 N target of the line env's runs from before the
+    quasi-static default (training runs now write the target they used)."""
+    kw = dict(cfg.get("env_kwargs") or {})
+    if cfg.get("env_id") == LINE_ENV_ID and "target_force_N" not in kw:
+        kw["target_force_N"] = PRE_QUASI_STATIC_TARGET_N
+    return kw
+
+
 class SB3Controller(Controller):
     """A trained SAC, TD3 or PPO policy as a controller.
 
@@ -69,12 +79,8 @@ class SB3Controller(Controller):
             cfg = read_yaml_file(cfg_path)
             if not isinstance(cfg, dict):
                 raise InputError(f"{cfg_path}: not a training config (a mapping)")
-            self.env_kwargs = dict(cfg.get("env_kwargs") or {})
+            self.env_kwargs = run_env_kwargs(cfg)  # its observation keeps the target it trained on
             self.env_id = cfg.get("env_id")
-            if self.env_id == LINE_ENV_ID and "target_force_N" not in self.env_kwargs:
-                # trained before 2026-12-19, when the line env's default target was a fixed 120 N
-                # (training runs now write the target they used); its observation keeps that target
-                self.env_kwargs["target_force_N"] = PRE_QUASI_STATIC_TARGET_N
             if cfg.get("residual"):
                 from .line_schedule import load_schedule
 

@@ -92,7 +92,7 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     recomputed on the cut structure elsewhere."""
     import scipy.linalg as sla
 
-    from .system import LOCAL_PATCH_MARGIN, _ldl, band_block
+    from .system import LOCAL_PATCH_MARGIN, _ldl, _upper_diagonals, band_block
 
     st, D = sysk.structure, sysk.data
     n_s, n_node = st.n_dof, st.n_node
@@ -101,16 +101,11 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     a = int(st.line_dofs[nA, 0])
     b = int(st.line_dofs[nB + 1, 0]) if nB + 1 < n_node else n_s
     n = b - a
-    bwk = D.Lrow.shape[0] - 1
     sub = band_block(sysk.Ab, a, b)
     L = _ldl(sla.cholesky_banded(sub, lower=True))
     band = {}
-    for name in ("MU", "KU"):  # padded as the kernel stores them (BW zero columns in front)
-        arr = np.zeros((bwk + 1, BW + n))
-        arr[:, BW:] = getattr(D, name)[:, BW + a:BW + b]
-        for d in range(1, bwk + 1):
-            arr[d, BW + n - d:] = 0.0
-        band[name] = arr
+    for name in ("MU", "KU"):  # the cut's rows, stored as the kernel stores them (padded, tails zero)
+        band[name] = _upper_diagonals(getattr(D, name)[:, BW + a:BW + b])
     seg = []
     for s0, s1, bd in D.seg:
         lo, hi = max(s0, a), min(s1, b)

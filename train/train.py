@@ -493,12 +493,10 @@ def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
         from cpvt_env.config import read_yaml_file
 
         old = read_yaml_file(old_cfg_path) or {}
-        if old.get("env_id") == LINE_ENV_ID and isinstance(old.get("env_kwargs"), dict) \
-                and "target_force_N" not in old["env_kwargs"]:
-            # a line run from before the quasi-static default trained on the fixed 120 N of then
-            from cpvt_agents.sb3 import PRE_QUASI_STATIC_TARGET_N
+        if isinstance(old.get("env_kwargs"), dict):  # the options it trained with (a line run's target)
+            from cpvt_agents.sb3 import run_env_kwargs
 
-            old["env_kwargs"] = dict(old["env_kwargs"], target_force_N=PRE_QUASI_STATIC_TARGET_N)
+            old["env_kwargs"] = run_env_kwargs(old)
         for k in RESUME_KEYS:
             if k in old and _plain(old.get(k)) != _plain(cfg.get(k)):
                 diff = ""
