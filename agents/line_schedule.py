@@ -106,32 +106,29 @@ class LineFeedforwardSchedule(Controller):
         return {"span_length": True}
 
     # ------------------------------------------------------------------ files
-    def save(self, path) -> None:
+    def _arrays(self) -> dict:
+        """The schedule as named arrays (the ``.npz`` content, without ``kind``)."""
         c0 = self.controllers[0]
-        np.savez(path, kind="line", speeds_kmh=self.speeds, tables=np.stack([c.tables for c in self.controllers]),
-                 seen=np.stack([c.seen for c in self.controllers]), classes_m=c0.classes_m,
-                 class_centres_m=c0.class_centres_m, class_halfwidth_m=c0.class_halfwidth_m, bins=c0.bins,
-                 max_force_N=c0.max_force, lead_s=c0.lead_s, span_index=c0.span_index, span_scale=c0._span_scale)
+        return dict(speeds_kmh=self.speeds, tables=np.stack([c.tables for c in self.controllers]),
+                    seen=np.stack([c.seen for c in self.controllers]), classes_m=c0.classes_m,
+                    class_centres_m=c0.class_centres_m, class_halfwidth_m=c0.class_halfwidth_m, bins=c0.bins,
+                    max_force_N=c0.max_force, lead_s=c0.lead_s, span_index=c0.span_index, span_scale=c0._span_scale)
+
+    def save(self, path) -> None:
+        np.savez(path, kind="line", **self._arrays())
 
     @classmethod
-    def load(cls, path) -> "LineFeedforwardSchedule":
+    def _from_arrays(cls, d, path, prefix: str = "") -> "LineFeedforwardSchedule":
+        """The schedule from the arrays ``d[prefix + name]`` (:meth:`_arrays`); ``InputError`` naming
+        ``path`` when they are inconsistent."""
         from cpvt_env.errors import InputError
 
-        try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
-                if str(d["kind"]) != "line":
-                    raise ValueError("not a line schedule")
-                speeds, tables, seen = np.array(d["speeds_kmh"], float), np.array(d["tables"], float), \
-                    np.array(d["seen"], bool)
-                classes, centres = np.array(d["classes_m"], float), np.array(d["class_centres_m"], float)
-                hw, bins = float(d["class_halfwidth_m"]), int(d["bins"])
-                fmax, lead = float(d["max_force_N"]), float(d["lead_s"])
-                idx, scale = int(d["span_index"]), float(d["span_scale"])
-        except FileNotFoundError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - truncated or foreign file
-            raise InputError(f"{path}: not a readable line feedforward schedule ({type(exc).__name__}: "
-                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from None
+        speeds, tables, seen = np.array(d[prefix + "speeds_kmh"], float), np.array(d[prefix + "tables"], float), \
+            np.array(d[prefix + "seen"], bool)
+        classes, centres = np.array(d[prefix + "classes_m"], float), np.array(d[prefix + "class_centres_m"], float)
+        hw, bins = float(d[prefix + "class_halfwidth_m"]), int(d[prefix + "bins"])
+        fmax, lead = float(d[prefix + "max_force_N"]), float(d[prefix + "lead_s"])
+        idx, scale = int(d[prefix + "span_index"]), float(d[prefix + "span_scale"])
         if tables.shape != (speeds.size, classes.size, bins) or seen.shape != tables.shape \
                 or centres.shape != classes.shape or not np.all(np.isfinite(tables)):
             raise InputError(f"{path}: not a readable line feedforward schedule (inconsistent shapes)")
@@ -146,17 +143,113 @@ class LineFeedforwardSchedule(Controller):
             ctrls.append(c)
         return cls(speeds, ctrls)
 
+    @classmethod
+    def load(cls, path) -> "LineFeedforwardSchedule":
+        return _load_npz(path, "line", lambda d: cls._from_arrays(d, path))
+
+
+class LineScheduleSet(Controller):
+    """One :class:`LineFeedforwardSchedule` per catenary of a line mix (the line env's ``line``
+    as a list): ``schedules`` maps the catenary config name (``line_cfg["catenary"]``, what a
+    train's line database records) to the schedule fitted on lines of that catenary. All share
+    the observation layout, lead and actuator limit. :meth:`select` picks the one the episode's
+    line needs (the residual wrappers call it at every reset); ``predict`` uses it."""
+
+    name = "feedforward-line-schedule-set"
+
+    def __init__(self, schedules: dict):
+        if not schedules or not all(isinstance(k, str) and k for k in schedules) \
+                or not all(isinstance(v, LineFeedforwardSchedule) for v in schedules.values()):
+            raise ValueError("line schedule set: a mapping of catenary names to line feedforward schedules")
+        first = next(iter(schedules.values()))
+        for v in schedules.values():
+            if v.span_index != first.span_index or v.lead_s != first.lead_s or v.max_force != first.max_force:
+                raise ValueError("line schedule set: every catenary's schedule needs the same lead, actuator limit "
+                                 "and observation layout")
+        self.schedules = dict(schedules)
+        self.max_force, self.lead_s, self.span_index = first.max_force, first.lead_s, first.span_index
+        self.active = first
+
+    @property
+    def catenaries(self) -> list:
+        return list(self.schedules)
+
+    def member(self, catenary: str) -> LineFeedforwardSchedule:
+        """The schedule of ``catenary``; ``ValueError`` naming the ones held when it has none."""
+        if catenary not in self.schedules:
+            raise ValueError(f"line feedforward schedules for catenaries {', '.join(self.schedules)}; none for "
+                             f"{catenary!r}")
+        return self.schedules[catenary]
+
+    def select(self, catenary: str) -> LineFeedforwardSchedule:
+        self.active = self.member(catenary)
+        return self.active
+
+    def command_N(self, obs) -> float:
+        return self.active.command_N(obs)
+
+    def predict(self, obs):
+        return self.active.predict(obs)
+
+    def fit(self, env, seed: int = 0):
+        """Checks every member against ``env`` (:meth:`LineFeedforwardSchedule.fit`)."""
+        for v in self.schedules.values():
+            v.fit(env, seed)
+        self._env_max = self.active._env_max
+        return self
+
+    def refit(self, env, seed: int = 0, iterations: int = 15) -> LineFeedforwardSchedule:
+        """:meth:`LineFeedforwardSchedule.refit` of the catenary env's own catenary's member (its
+        classes), or of the first member for a catenary the set does not hold."""
+        name = str(getattr(env.unwrapped, "cat_cfg", {}).get("name", ""))
+        base = self.schedules.get(name, next(iter(self.schedules.values())))
+        return base.refit(env, seed, iterations)
+
+    def env_options(self) -> dict:
+        return {"span_length": True}
+
+    def save(self, path) -> None:
+        arrays = {f"s{i}_{k}": v for i, sch in enumerate(self.schedules.values()) for k, v in sch._arrays().items()}
+        np.savez(path, kind="line_set", catenaries=np.array(self.catenaries), **arrays)
+
+    @classmethod
+    def load(cls, path) -> "LineScheduleSet":
+        def build(d):
+            names = [str(n) for n in np.array(d["catenaries"]).reshape(-1)]
+            return cls({n: LineFeedforwardSchedule._from_arrays(d, path, f"s{i}_") for i, n in enumerate(names)})
+
+        return _load_npz(path, "line_set", build)
+
+
+def _load_npz(path, kind: str, build):
+    """``build(arrays)`` of the ``.npz`` at ``path`` whose ``kind`` is ``kind`` (no pickle); a
+    truncated, foreign or inconsistent file gives a one-line ``InputError``."""
+    from cpvt_env.errors import InputError
+
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
+            if str(d["kind"]) != kind:
+                raise ValueError(f"not a {kind} schedule")
+            return build(d)
+    except (FileNotFoundError, InputError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - truncated or foreign file
+        raise InputError(f"{path}: not a readable line feedforward schedule ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from None
+
 
 def load_schedule(path):
-    """The feedforward schedule in ``path``: a line schedule (``kind = "line"``) or the catenary
-    env's :class:`~cpvt_agents.feedforward.FeedforwardSchedule`."""
+    """The feedforward schedule in ``path``: a line schedule (``kind = "line"``), a set of them
+    (``"line_set"``) or the catenary env's :class:`~cpvt_agents.feedforward.FeedforwardSchedule`."""
     from .feedforward import FeedforwardSchedule
 
     try:
         with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
-            is_line = "kind" in d.files and str(d["kind"]) == "line"
+            kind = str(d["kind"]) if "kind" in d.files else ""
     except FileNotFoundError:
         raise
     except Exception:  # noqa: BLE001 - the loaders below give the one-line message
-        is_line = False
-    return LineFeedforwardSchedule.load(path) if is_line else FeedforwardSchedule.load(path)
+        kind = ""
+    if kind == "line_set":
+        return LineScheduleSet.load(path)
+    return LineFeedforwardSchedule.load(path) if kind == "line" else FeedforwardSchedule.load(path)

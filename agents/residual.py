@@ -7,6 +7,10 @@ added to the feedforward command ``u_ff``; the env receives
 (as a fraction of ``max_force_N``), so the policy knows what the feedforward is
 about to do. Out-of-range residual actions are clipped and counted in
 ``info["residual_clipped"]``; NaN or infinite ones raise ``ValueError``.
+
+With a :class:`~cpvt_agents.line_schedule.LineScheduleSet` (a line mix across catenaries)
+each episode uses the schedule of its line's catenary (``catenary_name`` of the line env,
+read at every reset).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from gymnasium import spaces
 
 from cpvt_env.envs import is_line_env
 
-from .line_schedule import LineFeedforwardSchedule, load_schedule
+from .line_schedule import LineFeedforwardSchedule, LineScheduleSet, load_schedule
 
 
 def with_feedforward(obs: np.ndarray, u_ff: float) -> np.ndarray:
@@ -55,14 +59,16 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)
         self._u_ff = 0.0
         self._clipped = 0
+        self._active = _episode_schedule(self.schedule, env.unwrapped)
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
-        self._u_ff = float(self.schedule.predict(obs)[0])
+        self._u_ff = float(self._active.predict(obs)[0])
         return with_feedforward(obs, self._u_ff)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self._clipped = 0
+        self._active = _episode_schedule(self.schedule, self.env.unwrapped)
         return self._augment(obs), info
 
     def step(self, action):
@@ -77,10 +83,26 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._augment(obs), reward, term, trunc, info
 
 
+def _episode_schedule(schedule, env):
+    """The schedule for the env's present episode: a set's member for its line's catenary."""
+    return schedule.member(env.catenary_name) if isinstance(schedule, LineScheduleSet) else schedule
+
+
 def _check_schedule(schedule, env) -> None:
     """The schedule was fitted for this env: its actuator limit, and its spans (catenary env) or
-    its observation layout (a line schedule reads ``span_length``)."""
+    its observation layout (a line schedule reads ``span_length``); a set holds every catenary
+    of the env's line configs."""
     u = env.unwrapped
+    if isinstance(schedule, LineScheduleSet):
+        if not is_line_env(env):
+            raise ValueError("a line schedule set (one schedule per catenary of a line mix) runs on the line env")
+        missing = sorted({str(c["catenary"]) for c in u.line_cfgs} - set(schedule.catenaries))
+        if missing:
+            raise ValueError(f"line feedforward schedules for catenaries {', '.join(schedule.catenaries)}; this env's "
+                             f"lines also run on {', '.join(missing)}")
+        for member in schedule.schedules.values():
+            _check_schedule(member, env)
+        return
     if isinstance(schedule, LineFeedforwardSchedule):
         if schedule.max_force != u.actuator["max_force_N"]:
             raise ValueError(f"line feedforward schedule fitted for max_force_N {schedule.max_force:g}; this env "
@@ -123,14 +145,22 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
         self._u_ff = np.zeros(venv.num_envs)
         self._r = np.zeros(venv.num_envs)
         self._clipped = np.zeros(venv.num_envs, dtype=np.int64)
+        self._active = [self.schedule] * venv.num_envs  # each sub-env's episode schedule
 
     def _augment(self, obs: np.ndarray, i: int) -> np.ndarray:
-        self._u_ff[i] = float(self.schedule.predict(obs)[0])
+        self._u_ff[i] = float(self._active[i].predict(obs)[0])
         return with_feedforward(obs, self._u_ff[i])
+
+    def _select(self, indices) -> None:
+        """Each sub-env's schedule for its present episode (a set's member for its catenary)."""
+        if isinstance(self.schedule, LineScheduleSet):
+            for i, name in zip(indices, self.venv.get_attr("catenary_name", indices)):
+                self._active[i] = self.schedule.member(name)
 
     def reset(self):
         obs = self.venv.reset()
         self._clipped[:] = 0
+        self._select(list(range(self.num_envs)))
         return np.stack([self._augment(o, i) for i, o in enumerate(obs)])
 
     def step_async(self, actions) -> None:
@@ -151,8 +181,9 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
             info = infos[i]
             info["feedforward_action"], info["residual_action"] = float(self._u_ff[i]), float(self._r[i])
             info["residual_clipped"] = int(self._clipped[i])
-            if dones[i]:
+            if dones[i]:  # the finished episode's schedule, then the new episode's (auto-reset)
                 info["terminal_observation"] = self._augment(np.asarray(info["terminal_observation"]), i)
                 self._clipped[i] = 0
+                self._select([i])
             out[i] = self._augment(obs[i], i)
         return out, rewards, dones, infos

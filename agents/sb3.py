@@ -120,11 +120,14 @@ class SB3Controller(Controller):
 
     # per-episode draws and training-only settings, which an evaluation sets itself
     TRAINING_ONLY = ("speed_kmh", "final_metrics", "track_class", "catenary_perturbation", "position_error_m",
-                     "actuator_ranges", "odometry_error_pct", "balise_spacing_m", "line_seed", "line_seeds")
+                     "actuator_ranges", "odometry_error_pct", "balise_spacing_m", "line_seed", "line_seeds",
+                     "line_weights")
 
     def env_options(self) -> dict:
         """The training env's options that shape the observation (preview, section progress,
-        actuator, ...), without its per-episode randomisation."""
+        actuator, ...), without its per-episode randomisation. A line mix stays (without its
+        weights): a scoring env names its own line, and :meth:`fit` refuses one that mixes
+        catenaries."""
         return {k: v for k, v in self.env_kwargs.items() if k not in self.TRAINING_ONLY}
 
     def predict(self, obs):
@@ -151,15 +154,28 @@ class SB3Controller(Controller):
         schedule's observation layout is this env's. A line schedule on a catenary env (not a
         generated line: its tables belong to another catenary) is refitted there first, on the
         env's own training draws from ``seed``, as the ``feedforward`` baseline is; the policy is
-        kept (:meth:`LineFeedforwardSchedule.refit`)."""
+        kept (:meth:`LineFeedforwardSchedule.refit`; a set of schedules refits its member for
+        that catenary). On a line env a set gives the schedule of the env's catenary."""
         self._env_max = float(env.unwrapped.actuator["max_force_N"])
         if self.schedule is not None and hasattr(self.schedule, "span_index"):
+            from .line_schedule import LineScheduleSet
+
             if not hasattr(self, "_line_schedule"):
                 self._line_schedule = self.schedule  # the shipped one
-            on_line = is_line_env(env)
-            self.schedule = self._line_schedule if on_line else self._line_schedule.refit(env, seed)
-            self.schedule.fit(env)
-            self.schedule._env_max = self.schedule.max_force  # the residual arithmetic works in its units
+            base = self._line_schedule
+            if not is_line_env(env):
+                sched = base.refit(env, seed)
+            elif isinstance(base, LineScheduleSet):  # the tables of the env's catenary
+                cats = sorted({str(c["catenary"]) for c in env.unwrapped.line_cfgs})
+                if len(cats) > 1:
+                    raise ValueError(f"{self.path}: evaluate on lines of one catenary (this env mixes "
+                                     f"{', '.join(cats)})")
+                sched = base.member(cats[0])
+            else:
+                sched = base
+            sched.fit(env)
+            sched._env_max = sched.max_force  # the residual arithmetic works in its units
+            self.schedule = sched
         return self
 
 

@@ -132,7 +132,7 @@ def _rows(suite: dict):
 
 
 # options of the line env alone: a line-trained model brings them, a catenary-env case does not take them
-LINE_ONLY = {"line", "line_length_m", "episode_m", "episode_km", "run_in_m", "line_seed", "line_seeds",
+LINE_ONLY = {"line", "line_weights", "line_length_m", "episode_m", "episode_km", "run_in_m", "line_seed", "line_seeds",
              "odometry_error_pct", "balise_spacing_m", "actuator_ranges"}
 
 

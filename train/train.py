@@ -92,15 +92,46 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
         schedule_cls = LineFeedforwardSchedule
         kw["span_length"] = True
 
-    def report(i, n, speed, sigma):
-        if progress:
-            print(f"feedforward schedule {i}/{n}: {speed:g} km/h, raw sigma {sigma:.2f} N in the last pass", flush=True)
+    def fit(kwargs, label=""):  # one grid of tables on the env of kwargs (label: a set member's catenary)
+        def report(i, n, speed, sigma):
+            if progress:
+                print(f"feedforward schedule {label + ' ' if label else ''}{i}/{n}: {speed:g} km/h, raw sigma "
+                      f"{sigma:.2f} N in the last pass", flush=True)
 
-    sched = schedule_cls.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kw), res["speeds_kmh"],
-                                         seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
+        return schedule_cls.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kwargs), res["speeds_kmh"],
+                                     seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
+
+    if cfg["env_id"] == LINE_ENV_ID and isinstance(kw.get("line"), (list, tuple)):
+        sched = _fit_schedule_set(kw, fit)
+    else:
+        sched = fit(kw)
     with atomic_path(path, ".npz") as tmp:
         sched.save(tmp)
     return path
+
+
+def _fit_schedule_set(kw: dict, fit):
+    """A line mix's schedules, one per catenary (:class:`~cpvt_agents.line_schedule.LineScheduleSet`):
+    each fitted by ``fit(kwargs, label)`` on the mix's lines of that catenary (with their
+    weights; the span classes of the first of them)."""
+    import gymnasium as gym
+
+    from cpvt_agents.line_schedule import LineScheduleSet
+
+    probe = gym.make(LINE_ENV_ID, **{k: v for k, v in kw.items() if k in ("line", "line_weights")}).unwrapped
+    weights = probe.line_weights
+    groups: dict = {}
+    for i, c in enumerate(probe.line_cfgs):
+        groups.setdefault(str(c["catenary"]), []).append(i)
+    schedules = {}
+    for cat, idx in groups.items():
+        sub = dict(kw, line=[kw["line"][i] for i in idx])
+        sub["line_weights"] = [float(weights[i]) for i in idx] if len(idx) > 1 else None
+        if sub["line_weights"] is None:
+            sub.pop("line_weights")
+            sub["line"] = sub["line"][0]
+        schedules[cat] = fit(sub, cat)
+    return LineScheduleSet(schedules)
 
 
 def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | None = None,

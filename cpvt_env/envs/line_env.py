@@ -22,7 +22,9 @@ Options (all checked at construction, one-line ``ValueError`` naming the option)
 ============================  ==================  ==============================================
 option                        default             meaning
 ============================  ==================  ==============================================
-``line``                      ``"realistic"``     line config NAME, PATH (``configs/line``) or dict
+``line``                      ``"realistic"``     line config NAME, PATH (``configs/line``) or dict, or a
+                                                  list of them: a line mix, one drawn per episode
+``line_weights``              ``None``            a mix's relative weights (``None``: equal)
 ``line_seeds``                ``None``            inclusive range the episode's line seed is drawn from
                                                   (``None``: the training range 0..999_999)
 ``line_seed``                 ``None``            one training line for every episode (instead of ``line_seeds``)
@@ -109,7 +111,15 @@ passive mean is below 120 N, and a fixed 120 N target asks for that shift
 mean of ``F_qs`` at the control steps within 0.07 to 0.65 N of them; the passive
 means of the benchmark's test rows range over 116.1 to 119.0 N).
 
-``reset(options={"line_seed": S, "speed_kmh": V})`` fixes the episode's line and speed.
+A line mix (``line`` a list, for training across catenaries): each episode draws one of
+its configs with probability ``line_weights[i] / sum(line_weights)`` (from ``np_random``,
+after the line seed and before the speed; a single config draws nothing, so its
+episodes are those of the same env without a mix), then its line of the episode's
+seed. ``line_cfg``, ``line_index`` and ``catenary_name`` are the episode's (before the
+first reset: the first config's), ``line_cfgs`` all of them.
+
+``reset(options={"line_seed": S, "speed_kmh": V, "line_index": I})`` fixes the episode's
+line, speed and (in a mix) config.
 
 The last step's observation is the state at the end of the controlled stretch (as
 on the catenary env), taken before the passive run-out of the final metrics (until
@@ -135,7 +145,7 @@ from ..simulation import ActuatorSpec, resolve_configs
 from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
 from .observation import ObservationLayout
 
-RESET_OPTIONS = frozenset({"line_seed", "speed_kmh"})
+RESET_OPTIONS = frozenset({"line_seed", "speed_kmh", "line_index"})
 
 
 def _range(name, value, lo, hi, integer=False):
@@ -148,6 +158,33 @@ def _range(name, value, lo, hi, integer=False):
     if not ok:
         raise ValueError(f"{name} must be a number or a (low, high) pair in [{lo:g}, {hi:g}], got {value!r}")
     return (int(vals[0]), int(vals[1])) if integer else (float(vals[0]), float(vals[1]))
+
+
+def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
+    """The line option's configs (validated; one, or a mix) and the mix's probabilities."""
+    many = isinstance(line, (list, tuple))
+    items = list(line) if many else [line]
+    if not items or len(items) > 16:
+        raise ValueError(f"line must be a line config name, path or mapping, or a list of 1 to 16 of them, got "
+                         f"{line!r}")
+    cfgs = []
+    for i, item in enumerate(items):
+        where = f"line option[{i}]" if many else "line option"
+        if not isinstance(item, (str, dict)) and not hasattr(item, "__fspath__"):
+            raise ValueError(f"{where}: a line config name, path or mapping, got {item!r}")
+        try:
+            cfgs.append(validate_line(item, where) if isinstance(item, dict) else load_line(item))
+        except CpvtError as exc:
+            raise ValueError(str(exc)) from None
+    if weights is None:
+        return cfgs, (np.full(len(cfgs), 1.0 / len(cfgs)) if len(cfgs) > 1 else None)
+    w = np.asarray(weights, dtype=object) if isinstance(weights, (list, tuple)) else None
+    if w is None or w.shape != (len(cfgs),) or not all(
+            not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in w):
+        raise ValueError(f"line_weights must be {len(cfgs)} positive numbers, one per config of the line option, "
+                         f"got {weights!r}")
+    w = np.array(w, float)
+    return cfgs, (w / w.sum() if len(cfgs) > 1 else None)
 
 
 def _positive(name, value, lo=0.0, hi=math.inf):
@@ -167,10 +204,12 @@ class ActivePantographLineEnv(gym.Env):
                  episode_m=None, run_in_m=200.0, target_force_N="quasi_static", position_error_m=0.0,
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
-                 pantographs=1, spacing_m=200.0, controlled_pantograph="leading"):
+                 pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None):
         super().__init__()
+        self.line_cfgs, self.line_weights = _line_mix(line, line_weights)
+        self.line_index = 0
+        self.line_cfg = self.line_cfgs[0]  # the episode's config (the first until a reset draws one)
         try:
-            self.line_cfg = validate_line(line, "line option") if isinstance(line, dict) else load_line(line)
             _, self.pan_cfg, self.sim_cfg = resolve_configs("en50318", pantograph, simulation)
         except CpvtError as exc:
             raise ValueError(str(exc)) from None
@@ -256,8 +295,9 @@ class ActivePantographLineEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._run_out = run_out_steps(self.sim_cfg["filter"], dt)
-        self._lines: dict = {}  # line seed -> Line (a few kept)
-        self._previews: dict = {}  # line seed -> (running-wire positions, elasticity, span means) for the preview
+        self._lines: dict = {}  # (config index, line seed) -> Line (a few kept)
+        self._previews: dict = {}  # (config index, line seed) -> (running-wire positions, elasticity, span
+        # means) for the preview
         self.sim = None
 
     RANDOMISABLE = {"lag_s": (0.0, 0.1), "delay_s": (0.0, 0.05), "sensor_noise_N": (0.0, 50.0)}  # s, s, N
@@ -274,12 +314,18 @@ class ActivePantographLineEnv(gym.Env):
         return out
 
     # ------------------------------------------------------------------
-    def _line(self, seed: int):
-        if seed not in self._lines:
+    @property
+    def catenary_name(self) -> str:
+        """The catenary config name of the episode's line (``line_cfg["catenary"]``)."""
+        return str(self.line_cfg["catenary"])
+
+    def _line(self, seed: int, index: int = 0):
+        key = (index, seed)
+        if key not in self._lines:
             if len(self._lines) >= 8:
                 self._lines.pop(next(iter(self._lines)))
-            self._lines[seed] = generate_line(self.line_cfg, seed, self.line_length_m)
-        return self._lines[seed]
+            self._lines[key] = generate_line(self.line_cfgs[index], seed, self.line_length_m)
+        return self._lines[key]
 
     def reset(self, *, seed=None, options=None):
         run_in = self._reset_begin(seed, options)
@@ -299,11 +345,19 @@ class ActivePantographLineEnv(gym.Env):
         line_seed = opts.get("line_seed", int(rng.integers(lo, hi + 1)))
         if isinstance(line_seed, bool) or not isinstance(line_seed, (int, np.integer)) or line_seed < 0:
             raise ValueError(f"reset options: line_seed must be a whole number >= 0, got {line_seed!r}")
+        n_mix = len(self.line_cfgs)
+        if "line_index" in opts:
+            index = opts["line_index"]
+            if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < n_mix:
+                raise ValueError(f"reset options: line_index must be a whole number in 0..{n_mix - 1} (the line "
+                                 f"option's configs), got {index!r}")
+        else:
+            index = int(rng.choice(n_mix, p=self.line_weights)) if n_mix > 1 else 0
         speed = opts.get("speed_kmh", float(rng.uniform(*self.speed_range)))
         if isinstance(speed, bool) or not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"reset options: speed_kmh must be a positive number of km/h, got {speed!r}")
         try:
-            line = self._line(int(line_seed))
+            line = self._line(int(line_seed), int(index))
         except CpvtError as exc:
             raise ValueError(f"line seed {line_seed}: {exc}") from None
         smax = float(line.spans_m.max())
@@ -330,6 +384,7 @@ class ActivePantographLineEnv(gym.Env):
                                   spacing_m=self.spacing_m, start_m=x_ctrl - self.run_in_m - self._ctrl_off,
                                   actuators=[spec])
         self.line, self.speed_kmh, self.line_seed = line, float(speed), int(line_seed)
+        self.line_index, self.line_cfg = int(index), self.line_cfgs[int(index)]
         self._f_const = float(build_pantograph(self.pan_cfg).constant_force(self.sim.speed_ms).sum())  # N
         self._x_start = x_ctrl - self.run_in_m
         self._done = True  # until _reset_finish
@@ -339,7 +394,7 @@ class ActivePantographLineEnv(gym.Env):
         """Last part of :meth:`reset`, after the run-in: the line database, the odometry, the
         episode's bookkeeping; returns ``(obs, info)``."""
         if self.preview_m:
-            self._preview = self._preview_table(self.line_seed, self.line)
+            self._preview = self._preview_table((self.line_index, self.line_seed), self.line)
         self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
         self._end_step = self._start_step + int(self.episode_m / (self.sim.speed_ms * self.dt))
@@ -374,9 +429,10 @@ class ActivePantographLineEnv(gym.Env):
         b = self._balise_x0 + (0.0 if self.balise_spacing_m is None else j * self.balise_spacing_m)
         return x + float(self._balise_e[j]) + float(self._balise_s[j]) * (x - b)
 
-    def _preview_table(self, seed: int, line):
-        """(x (m), elasticity (mm/N), its mean over the span at x) along the running wire of the line."""
-        if seed not in self._previews:
+    def _preview_table(self, key, line):
+        """(x (m), elasticity (mm/N), its mean over the span at x) along the running wire of the line
+        (cached by ``key``: (config index, line seed))."""
+        if key not in self._previews:
             from ..line import line_elasticity
 
             if len(self._previews) >= 8:
@@ -396,8 +452,8 @@ class ActivePantographLineEnv(gym.Env):
             span = np.clip(np.searchsorted(masts, x, side="right") - 1, 0, len(masts) - 2)
             means = np.bincount(span, weights=e, minlength=len(masts) - 1) / np.maximum(
                 np.bincount(span, minlength=len(masts) - 1), 1)
-            self._previews[seed] = (x, e, means[span])
-        return self._previews[seed]
+            self._previews[key] = (x, e, means[span])
+        return self._previews[key]
 
     @property
     def target(self) -> float:
@@ -437,6 +493,7 @@ class ActivePantographLineEnv(gym.Env):
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
+                **({"line_index": self.line_index} if len(self.line_cfgs) > 1 else {}),
                 "target_force_N": self._finite_target(),
                 "x_m": self.sim.measurements(self._ctrl).x_m, "actuator_force_N": self.sim.actuator_force(0),
                 "action_clipped": self._clipped}
