@@ -148,12 +148,13 @@ class LineFeedforwardSchedule(Controller):
         return _load_npz(path, "line", lambda d: cls._from_arrays(d, path))
 
 
-class LineScheduleSet(Controller):
+class LineScheduleSet:
     """One :class:`LineFeedforwardSchedule` per catenary of a line mix (the line env's ``line``
-    as a list): ``schedules`` maps the catenary config name (``line_cfg["catenary"]``, what a
-    train's line database records) to the schedule fitted on lines of that catenary. All share
-    the observation layout, lead and actuator limit. :meth:`select` picks the one the episode's
-    line needs (the residual wrappers call it at every reset); ``predict`` uses it."""
+    as a list): ``schedules`` maps the catenary config name (``catenary_name`` of the line
+    env, the catenary a train's line database records) to the schedule fitted on lines of
+    that catenary. All share the observation layout, lead and actuator limit. The set holds
+    no episode state: the residual wrappers take each episode's :meth:`member` (one per
+    sub-env), and :class:`~cpvt_agents.sb3.SB3Controller` the member of its env's catenary."""
 
     name = "feedforward-line-schedule-set"
 
@@ -168,7 +169,6 @@ class LineScheduleSet(Controller):
                                  "and observation layout")
         self.schedules = dict(schedules)
         self.max_force, self.lead_s, self.span_index = first.max_force, first.lead_s, first.span_index
-        self.active = first
 
     @property
     def catenaries(self) -> list:
@@ -181,21 +181,14 @@ class LineScheduleSet(Controller):
                              f"{catenary!r}")
         return self.schedules[catenary]
 
-    def select(self, catenary: str) -> LineFeedforwardSchedule:
-        self.active = self.member(catenary)
-        return self.active
-
-    def command_N(self, obs) -> float:
-        return self.active.command_N(obs)
-
     def predict(self, obs):
-        return self.active.predict(obs)
+        raise ValueError("a line schedule set commands through the member of the episode's catenary "
+                         "(LineScheduleSet.member; the residual wrappers and SB3Controller.fit choose it)")
 
     def fit(self, env, seed: int = 0):
         """Checks every member against ``env`` (:meth:`LineFeedforwardSchedule.fit`)."""
         for v in self.schedules.values():
             v.fit(env, seed)
-        self._env_max = self.active._env_max
         return self
 
     def refit(self, env, seed: int = 0, iterations: int = 15) -> LineFeedforwardSchedule:

@@ -166,10 +166,15 @@ class SB3Controller(Controller):
             if not is_line_env(env):
                 sched = base.refit(env, seed)
             elif isinstance(base, LineScheduleSet):  # the tables of the env's catenary
-                cats = sorted({str(c["catenary"]) for c in env.unwrapped.line_cfgs})
+                from cpvt_env.envs.line_env import catenary_name
+
+                cats = sorted({catenary_name(c) for c in env.unwrapped.line_cfgs})
                 if len(cats) > 1:
-                    raise ValueError(f"{self.path}: evaluate on lines of one catenary (this env mixes "
-                                     f"{', '.join(cats)})")
+                    raise ValueError(f"{self.path}: trained on a line mix; score it on lines of one catenary "
+                                     f"(the env's line option mixes {', '.join(cats)}: name one line config)")
+                if cats[0] not in base.catenaries:
+                    raise ValueError(f"{self.path}: its feedforward schedules are for catenaries "
+                                     f"{', '.join(base.catenaries)}; the env's line option runs on {cats[0]}")
                 sched = base.member(cats[0])
             else:
                 sched = base

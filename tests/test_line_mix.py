@@ -75,15 +75,50 @@ def test_the_mix_draws_configs_per_episode_and_reset_picks_one():
     (dict(line=[]), "list of 1 to 16"),
     (dict(line=["realistic", 5]), r"line option\[1\]: a line config name"),
     (dict(line=["realistic", "nope"]), "nope"),
-    (dict(line=["realistic", "ideal"], line_weights=[1.0]), "line_weights must be 2 positive numbers"),
-    (dict(line=["realistic", "ideal"], line_weights=[1.0, 0.0]), "line_weights must be 2 positive numbers"),
+    (dict(line=["realistic", "ideal"], line_weights=[1.0]), "line_weights must be a list of 2 positive numbers"),
+    (dict(line=["realistic", "ideal"], line_weights=[1.0, 0.0]), "line_weights must be a list of 2 positive numbers"),
     (dict(line=["realistic", "ideal"], line_weights=[1.0, float("nan")]), "line_weights"),
-    (dict(line="realistic", line_weights="x"), "line_weights must be 1 positive"),
+    (dict(line=["realistic", "ideal"], line_weights="xy"), "line_weights must be a list of 2"),
+    (dict(line=["realistic", "ideal"], line_weights=[True, 1]), "line_weights must be a list of 2"),
+    (dict(line="realistic", line_weights=[1.0]), "only with a line option of two or more"),
+    (dict(line=["realistic"], line_weights=[1.0]), "only with a line option of two or more"),
 ])
 def test_bad_line_mixes_are_refused_in_one_line(kw, match):
     with pytest.raises(ValueError, match=match) as e:
         gym.make(LINE, **kw)
     assert "\n" not in str(e.value)
+
+
+def test_weights_take_numpy_numbers_and_huge_ones():
+    a = gym.make(LINE, **dict(MIX, line_weights=np.array([3.0, 1.0]))).unwrapped.line_weights
+    b = gym.make(LINE, **dict(MIX, line_weights=[np.int64(3), 1])).unwrapped.line_weights
+    c = gym.make(LINE, **dict(MIX, line_weights=[1e308, 1e308])).unwrapped.line_weights
+    assert np.allclose(a, [0.75, 0.25]) and np.allclose(b, a) and np.allclose(c, [0.5, 0.5])
+
+
+def test_fixing_the_config_at_reset_keeps_the_seeds_other_draws():
+    """reset(seed=s, options={"line_index": i}) is the episode seed s gives when it draws i: the
+    mix's draw is made either way, so the start and speed are the seed's."""
+    env = gym.make(LINE, **dict(MIX, line_seed=3, speed_kmh=(250.0, 300.0)))
+    for s in (0, 1):
+        a, info = _rollout(env, s, n=3)
+        obs, again = env.unwrapped.reset(seed=s, options={"line_index": info["line_index"]})
+        assert np.array_equal(a[0], obs) and again["speed_kmh"] == info["speed_kmh"]
+        assert again["line_seed"] == info["line_seed"]
+
+
+def test_the_catenary_is_named_by_its_config_not_by_how_the_line_names_it(tmp_path):
+    """A line config whose catenary is given as a path is the same catenary as by name."""
+    import yaml
+
+    from cpvt_env.config import config_root
+
+    data = yaml.safe_load((config_root() / "line" / "ideal.yaml").read_text())
+    data["catenary"] = str(config_root() / "catenary" / "en50318.yaml")
+    env = gym.make(LINE, **dict(SHORT, line=["ideal", data]))
+    assert {env.unwrapped.catenary_name} == {"en50318"}
+    env.unwrapped.reset(seed=0, options={"line_index": 1})
+    assert env.unwrapped.catenary_name == "en50318"
 
 
 def test_schedule_set_round_trip_and_refusals(toy_set, tmp_path):
@@ -132,9 +167,9 @@ def test_vector_residual_wrapper_follows_each_sub_envs_episodes(toy_set):
     cats = venv.get_attr("catenary_name")
     for i in range(2):
         assert obs[i, -1] == pytest.approx(FF_N[cats[i]] / 100.0)
-    ends, seen = 0, set(cats)
-    for _ in range(2000):  # until both catenaries came up after an auto-reset
-        if ends >= 4 and seen == set(FF_N):
+    ends, switched = 0, 0
+    for _ in range(4000):  # until an auto-reset changed a sub-env's catenary twice
+        if ends >= 4 and switched >= 2:
             break
         w.step_async(np.zeros((2, 1), np.float32))
         obs, _, dones, infos = w.step_wait()
@@ -142,11 +177,11 @@ def test_vector_residual_wrapper_follows_each_sub_envs_episodes(toy_set):
         for i in range(2):
             if dones[i]:
                 ends += 1
+                switched += cats[i] != now[i]
                 assert infos[i]["terminal_observation"][-1] == pytest.approx(FF_N[cats[i]] / 100.0)
             assert obs[i, -1] == pytest.approx(FF_N[now[i]] / 100.0)
         cats = now
-        seen |= set(now)
-    assert ends >= 4 and seen == set(FF_N)
+    assert ends >= 4 and switched >= 2
 
 
 def test_sb3_controller_takes_the_member_of_its_env(toy_set, tmp_path):
@@ -184,3 +219,28 @@ def test_a_mix_config_fits_one_schedule_per_catenary():
     got = _fit_schedule_set(kw, fit)
     assert got.catenaries == ["re330_like", "en50318"]
     assert calls == [("re330_like", ["realistic", "re330_nominal"], [0.5, 0.25]), ("en50318", "ideal", None)]
+
+
+def test_train_fits_and_saves_a_set_for_a_mix(tmp_path):
+    """fit_schedule on a line-mix config writes a line_set file with one grid per catenary."""
+    from train.train import fit_schedule
+
+    cfg = {"env_id": LINE, "env_kwargs": dict(MIX, line_weights=[2, 1], speed_kmh=[250.0, 300.0]),
+           "residual": {"speeds_kmh": [250.0, 300.0], "fit_seed": 1000, "fit_iterations": 1}}
+    p = fit_schedule(cfg, tmp_path / "s.npz", progress=False)
+    got = load_schedule(p)
+    assert isinstance(got, LineScheduleSet) and got.catenaries == ["re330_like", "en50318"]
+    assert got.member("en50318").speeds.tolist() == [250.0, 300.0]
+    assert list(got.member("en50318").controllers[0].class_centres_m) == [60.0]
+    assert len(got.member("re330_like").controllers[0].class_centres_m) == 5
+
+
+def test_a_benchmark_case_names_one_line(tmp_path):
+    from cpvt_env.errors import ConfigError
+    from train.benchmark import load_suite
+
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\ncases:\n  - name: c\n    env: cpvt_env/ActivePantographLine-v0\n    speeds_kmh: [300]\n"
+                 "    episodes: 1\n    env_kwargs: {line: [realistic, ideal]}\n")
+    with pytest.raises(ConfigError, match=r"cases\[0\]\.env_kwargs\.line: one line config per case"):
+        load_suite(str(p))

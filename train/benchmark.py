@@ -103,6 +103,10 @@ def load_suite(name_or_path: str) -> dict:
         if c["env"] != LINE_ENV_ID and isinstance(c.get("env_kwargs"), dict) and c["env_kwargs"].get("line") is not None:
             raise ConfigError(f"{where}.env_kwargs.line: line cases name env {LINE_ENV_ID} (the scorecard runs test "
                               "lines there)")
+        kw_c = c.get("env_kwargs") if isinstance(c.get("env_kwargs"), dict) else {}
+        if isinstance(kw_c.get("line"), (list, tuple)) or "line_weights" in kw_c:
+            raise ConfigError(f"{where}.env_kwargs.line: one line config per case (a scorecard row is one line), "
+                              f"not a line mix")
         sp = c["speeds_kmh"]
         if not isinstance(sp, list) or not sp or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                          and 0 < v < 1000 for v in sp):
@@ -142,6 +146,9 @@ def controller_options(ctrl, env_id: str) -> dict:
     catenary envs, without the line env's own options."""
     kw = dict(ctrl.env_options())
     if env_id == LINE_ENV_ID:
+        if isinstance(kw.get("line"), (list, tuple)):  # a model trained on a line mix: the case's line applies
+            kw.pop("line")
+        kw.pop("line_weights", None)
         return kw
     if getattr(ctrl, "env_id", None) == LINE_ENV_ID:
         # the line env's target (quasi-static, or the fixed 120 N of earlier runs): on the catenary envs a

@@ -118,11 +118,13 @@ def _fit_schedule_set(kw: dict, fit):
 
     from cpvt_agents.line_schedule import LineScheduleSet
 
+    from cpvt_env.envs.line_env import catenary_name
+
     probe = gym.make(LINE_ENV_ID, **{k: v for k, v in kw.items() if k in ("line", "line_weights")}).unwrapped
     weights = probe.line_weights
     groups: dict = {}
     for i, c in enumerate(probe.line_cfgs):
-        groups.setdefault(str(c["catenary"]), []).append(i)
+        groups.setdefault(catenary_name(c), []).append(i)
     schedules = {}
     for cat, idx in groups.items():
         sub = dict(kw, line=[kw["line"][i] for i in idx])

@@ -32,7 +32,8 @@ def _line_env_options(kwargs: dict) -> None:
 def make_active_pantograph(line=None, **kwargs):
     """Entry point of ``cpvt_env/ActivePantograph-v0``: the catenary env
     (:class:`ActivePantographEnv`, ten identical EN 50318 spans, two controlled) by default;
-    with ``line`` (a line config NAME, PATH or dict) the same task along generated lines,
+    with ``line`` (a line config NAME, PATH or dict, or a list of them: a line mix) the same task along
+    generated lines,
     :class:`~cpvt_env.envs.line_env.ActivePantographLineEnv` (``cpvt_env/ActivePantographLine-v0``),
     with that env's options (``line_seed`` or ``line_seeds``, ``episode_km`` or ``episode_m``, ...)."""
     if line is None:

@@ -23,8 +23,8 @@ Options (all checked at construction, one-line ``ValueError`` naming the option)
 option                        default             meaning
 ============================  ==================  ==============================================
 ``line``                      ``"realistic"``     line config NAME, PATH (``configs/line``) or dict, or a
-                                                  list of them: a line mix, one drawn per episode
-``line_weights``              ``None``            a mix's relative weights (``None``: equal)
+                                                  list of 1 to 16 of them: a line mix, one drawn per episode
+``line_weights``              ``None``            a mix's relative weights (``None``: equal; only with a mix)
 ``line_seeds``                ``None``            inclusive range the episode's line seed is drawn from
                                                   (``None``: the training range 0..999_999)
 ``line_seed``                 ``None``            one training line for every episode (instead of ``line_seeds``)
@@ -113,7 +113,8 @@ means of the benchmark's test rows range over 116.1 to 119.0 N).
 
 A line mix (``line`` a list, for training across catenaries): each episode draws one of
 its configs with probability ``line_weights[i] / sum(line_weights)`` (from ``np_random``,
-after the line seed and before the speed; a single config draws nothing, so its
+after the line seed and before the speed, also when the ``line_index`` reset option
+fixes it, so that the other draws stay the seed's; a single config draws nothing, so its
 episodes are those of the same env without a mix), then its line of the episode's
 seed. ``line_cfg``, ``line_index`` and ``catenary_name`` are the episode's (before the
 first reset: the first config's), ``line_cfgs`` all of them.
@@ -160,6 +161,12 @@ def _range(name, value, lo, hi, integer=False):
     return (int(vals[0]), int(vals[1])) if integer else (float(vals[0]), float(vals[1]))
 
 
+def catenary_name(line_cfg: dict) -> str:
+    """The catenary config name of a validated line config (its ``_catenary``'s name, so a
+    path and a name of the same catenary agree)."""
+    return str(line_cfg["_catenary"].get("name") or line_cfg["catenary"])
+
+
 def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
     """The line option's configs (validated; one, or a mix) and the mix's probabilities."""
     many = isinstance(line, (list, tuple))
@@ -178,13 +185,18 @@ def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
             raise ValueError(str(exc)) from None
     if weights is None:
         return cfgs, (np.full(len(cfgs), 1.0 / len(cfgs)) if len(cfgs) > 1 else None)
-    w = np.asarray(weights, dtype=object) if isinstance(weights, (list, tuple)) else None
-    if w is None or w.shape != (len(cfgs),) or not all(
-            not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in w):
-        raise ValueError(f"line_weights must be {len(cfgs)} positive numbers, one per config of the line option, "
-                         f"got {weights!r}")
+    if len(cfgs) < 2:
+        raise ValueError(f"line_weights: only with a line option of two or more configs (a line mix), got "
+                         f"line={line!r}")
+    w = list(weights) if isinstance(weights, (list, tuple, np.ndarray)) else None
+    if w is None or len(w) != len(cfgs) or not all(
+            not isinstance(v, (bool, np.bool_)) and isinstance(v, (int, float, np.integer, np.floating))
+            and math.isfinite(v) and v > 0 for v in w):
+        raise ValueError(f"line_weights must be a list of {len(cfgs)} positive numbers, one per config of the line "
+                         f"option, got {weights!r}")
     w = np.array(w, float)
-    return cfgs, (w / w.sum() if len(cfgs) > 1 else None)
+    w /= w.max()  # no overflow in the sum
+    return cfgs, w / w.sum()
 
 
 def _positive(name, value, lo=0.0, hi=math.inf):
@@ -316,8 +328,8 @@ class ActivePantographLineEnv(gym.Env):
     # ------------------------------------------------------------------
     @property
     def catenary_name(self) -> str:
-        """The catenary config name of the episode's line (``line_cfg["catenary"]``)."""
-        return str(self.line_cfg["catenary"])
+        """The name of the episode line's catenary config (what the line database records)."""
+        return catenary_name(self.line_cfg)
 
     def _line(self, seed: int, index: int = 0):
         key = (index, seed)
@@ -346,13 +358,11 @@ class ActivePantographLineEnv(gym.Env):
         if isinstance(line_seed, bool) or not isinstance(line_seed, (int, np.integer)) or line_seed < 0:
             raise ValueError(f"reset options: line_seed must be a whole number >= 0, got {line_seed!r}")
         n_mix = len(self.line_cfgs)
-        if "line_index" in opts:
-            index = opts["line_index"]
-            if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < n_mix:
-                raise ValueError(f"reset options: line_index must be a whole number in 0..{n_mix - 1} (the line "
-                                 f"option's configs), got {index!r}")
-        else:
-            index = int(rng.choice(n_mix, p=self.line_weights)) if n_mix > 1 else 0
+        drawn = int(rng.choice(n_mix, p=self.line_weights)) if n_mix > 1 else 0  # drawn even when fixed
+        index = opts.get("line_index", drawn)
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < n_mix:
+            raise ValueError(f"reset options: line_index must be a whole number in 0..{n_mix - 1} (the line "
+                             f"option's configs), got {index!r}")
         speed = opts.get("speed_kmh", float(rng.uniform(*self.speed_range)))
         if isinstance(speed, bool) or not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"reset options: speed_kmh must be a positive number of km/h, got {speed!r}")
