@@ -43,6 +43,16 @@ smoothed over ``smooth_bins`` (a circular moving average over the measured bins
 only) and clipped to the actuator's ``max_force_N``. Bins never measured keep 0.
 ``history`` records the sigma (N) of the measured force error of each pass.
 
+``fill_unseen=True`` commands, in a class's bins never measured, the periodic linear
+interpolation of its measured ones instead of 0 (the tables and ``seen`` stay as
+fitted). On lines the starts and span lengths vary, so a fit measures nearly every bin
+(the shipped schedules: all of them but up to 4 % of the 45 m class at 310-340 km/h);
+on the catenary env every episode starts at the same place, so the same bins are hit
+each pass (at 300 km/h a 200 Hz step covers 0.42 m, 1.7 bins of a 60 m span: 60 % of
+them), and zeros between them turn the table into a comb. The refit of a line schedule
+on a catenary env (:meth:`~cpvt_agents.line_schedule.LineFeedforwardSchedule.refit`)
+uses it.
+
 Defaults (not tuned on test line seeds): ``bins=240``, ``gain=0.5``,
 ``iterations=15``, ``smooth_bins=3``, ``kp=0`` are the span-periodic controller's
 (240 bins: 0.27 m at 65 m, finer than the 0.35 to 0.45 m a 200 Hz control step
@@ -107,7 +117,7 @@ class LineFeedforwardController(Controller):
 
     def __init__(self, bins: int = 240, gain: float = 0.5, iterations: int = 15, smooth_bins: int = 3,
                  kp: float = 0.0, classes_m=None, class_halfwidth_m: float | None = None,
-                 max_force_N: float = 100.0, lead_s: float = 0.0175):
+                 max_force_N: float = 100.0, lead_s: float = 0.0175, fill_unseen: bool = False):
         if int(bins) < 2 or int(iterations) < 0 or int(smooth_bins) < 1 or int(smooth_bins) % 2 == 0:
             raise ValueError(f"bins >= 2, iterations >= 0, smooth_bins odd >= 1 (a centred average); got {bins}, "
                              f"{iterations}, {smooth_bins}")
@@ -116,6 +126,7 @@ class LineFeedforwardController(Controller):
                              f"{max_force_N}")
         self.bins, self.gain, self.iterations, self.smooth = int(bins), float(gain), int(iterations), int(smooth_bins)
         self.kp, self.max_force, self.lead_s = float(kp), float(max_force_N), float(lead_s)
+        self.fill_unseen = bool(fill_unseen)
         self._given_classes = None if classes_m is None else np.array(classes_m, float)
         self._given_halfwidth = class_halfwidth_m
         self.span_index = -1  # index of span_length in the observation (the layout appends it last)
@@ -170,7 +181,11 @@ class LineFeedforwardController(Controller):
 
     def _refresh_rows(self, c: int | None = None) -> None:
         for j in (range(len(self._rows)) if c is None else (c,)):
-            row = self.tables[j].tolist()
+            t = self.tables[j]
+            if self.fill_unseen and self.seen[j].any() and not self.seen[j].all():
+                k = np.nonzero(self.seen[j])[0]  # measured bins, periodic: interpolate across the wrap
+                t = np.interp(np.arange(self.bins), k, t[k], period=self.bins)
+            row = t.tolist()
             self._rows[j] = row + row[:1]  # closed for the periodic interpolation
 
     # ------------------------------------------------------------------ observation

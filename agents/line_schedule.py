@@ -56,10 +56,15 @@ class LineFeedforwardSchedule(Controller):
     def refit(self, env, seed: int = 0, iterations: int = 15) -> "LineFeedforwardSchedule":
         """A schedule of one table set fitted on ``env`` (its own training draws ``seed``...; the
         env's fixed speed), with this schedule's classes, bins and lead: the feedforward for a
-        catenary other than the one the schedule was fitted on."""
+        catenary other than the one the schedule was fitted on. Its bins never measured command
+        the interpolation of the measured ones (``fill_unseen``: on the catenary env every
+        episode starts at the same place, so a pass measures the same 60 % of the bins at
+        300 km/h; until 2026-12-20 they commanded 0, and the refitted table alone cut σ by 34 %
+        at 300 km/h where the catenary env's own ``feedforward`` cuts 62 %)."""
         c0 = self.controllers[0]
         ctrl = LineFeedforwardController(bins=c0.bins, iterations=iterations, classes_m=c0.class_centres_m,
-                                         class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force)
+                                         class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force,
+                                         fill_unseen=True)  # the catenary env's fixed start: the same bins each pass
         ctrl.fit(env, seed=seed)
         ctrl.lead_s = c0.lead_s  # the residual was trained with this lead
         return LineFeedforwardSchedule([float(env.unwrapped.speed_kmh)], [ctrl])

@@ -115,3 +115,29 @@ def test_classes_from_the_line_config_allow_for_the_tolerance(fitted):
     assert np.allclose(ff.class_centres_m, [44.5, 49.5, 54.5, 59.5, 64.5])
     assert [ff.span_class(s) for s in (43.0, 46.0, 48.0, 51.0, 63.0, 66.0)] == [0, 0, 1, 1, 4, 4]
     assert ff.span_class(41.9) == -1 and ff.span_class(67.1) == -1
+
+
+def test_on_the_catenary_env_unseen_bins_are_interpolated():
+    """The catenary env starts every episode at the same place, so a fit measures the same bins
+    each pass (60 % of them at 300 km/h). With fill_unseen the command there interpolates the
+    measured ones: the line table fitted on that env then comes near the span-periodic
+    feedforward fitted on the same draws, which the zeros between measured bins keep it far from."""
+    from cpvt_agents.base import PassiveController
+    from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_agents.feedforward import FeedforwardController
+
+    env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, span_length=True)
+    cut = {}
+    passive = run_episode(env, PassiveController(), 1_000_000)["metrics"]["std_N"]
+    for name, ctrl in (("periodic", FeedforwardController()),
+                       ("comb", LineFeedforwardController(classes_m=[60.0])),
+                       ("filled", LineFeedforwardController(classes_m=[60.0], fill_unseen=True))):
+        ctrl.fit(env, seed=1000)
+        cut[name] = 1.0 - run_episode(env, ctrl, 1_000_000)["metrics"]["std_N"] / passive
+        if name != "periodic":
+            seen = ctrl.seen[0]
+            assert 0.4 < seen.mean() < 0.8  # the fixed start: the same bins every pass
+            row = np.array(ctrl._rows[0][:-1])
+            assert np.all(row[seen] == ctrl.tables[0][seen])
+            assert np.all(row[~seen] == 0.0) != ctrl.fill_unseen
+    assert cut["filled"] > cut["periodic"] - 0.05 and cut["comb"] < cut["periodic"] - 0.15
