@@ -60,13 +60,15 @@ class LineFeedforwardSchedule(Controller):
         the interpolation of the measured ones (``fill_unseen``: on the catenary env every
         episode starts at the same place, so a pass measures the same 60 % of the bins at
         300 km/h; until 2026-12-20 they commanded 0, and the refitted table alone cut σ by 34 %
-        at 300 km/h where the catenary env's own ``feedforward`` cuts 62 %)."""
+        at 300 km/h where the catenary env's own ``feedforward`` cuts 62 %). It commands with
+        the lead it was fitted with, the env's actuator's (until 2026-12-20 the lead was then
+        replaced by the schedule's: with the harsh actuator, 32.5 ms fitted and 17.5 ms played,
+        the table ran 1.25 m late at 300 km/h and the refitted table alone cut 10.7 %)."""
         c0 = self.controllers[0]
         ctrl = LineFeedforwardController(bins=c0.bins, iterations=iterations, classes_m=c0.class_centres_m,
                                          class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force,
                                          fill_unseen=True)  # the catenary env's fixed start: the same bins each pass
-        ctrl.fit(env, seed=seed)
-        ctrl.lead_s = c0.lead_s  # the residual was trained with this lead
+        ctrl.fit(env, seed=seed)  # its lead is this env's actuator's, the one the ILC fitted the table with
         return LineFeedforwardSchedule([float(env.unwrapped.speed_kmh)], [ctrl])
 
     def _bracket(self, speed_kmh: float) -> tuple[int, float]:

@@ -141,3 +141,18 @@ def test_on_the_catenary_env_unseen_bins_are_interpolated():
             assert np.all(row[seen] == ctrl.tables[0][seen])
             assert np.all(row[~seen] == 0.0) != ctrl.fill_unseen
     assert cut["filled"] > cut["periodic"] - 0.05 and cut["comb"] < cut["periodic"] - 0.15
+
+
+def test_a_refit_plays_with_the_lead_it_was_fitted_with():
+    """A line schedule refitted on a catenary env with another actuator commands with that
+    actuator's lead (delay + lag + half a control step), the one its ILC fitted the table
+    with, not the lead of the actuator the schedule came from."""
+    from cpvt_agents.line_schedule import LineFeedforwardSchedule
+
+    env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0, span_length=True, actuator="harsh")
+    u = env.unwrapped
+    base = LineFeedforwardController(classes_m=[60.0], lead_s=0.0175)
+    base.span_index = u.layout.index("span_length")
+    refit = LineFeedforwardSchedule([300.0], [base]).refit(env, seed=1000, iterations=1)
+    want = u.actuator["delay_s"] + u.actuator["lag_s"] + 0.5 * u.control_dt
+    assert want > 0.03 and refit.lead_s == pytest.approx(want) and refit.controllers[0].lead_s == refit.lead_s
