@@ -82,6 +82,8 @@ def test_the_mix_draws_configs_per_episode_and_reset_picks_one():
     (dict(line=["realistic", "ideal"], line_weights=[True, 1]), "line_weights must be a list of 2"),
     (dict(line="realistic", line_weights=[1.0]), "only with a line option of two or more"),
     (dict(line=["realistic"], line_weights=[1.0]), "only with a line option of two or more"),
+    (dict(line=["realistic", "ideal"], line_weights=[10**400, 1]), "line_weights must be a list of 2"),
+    (dict(line="ideal", line_length_m=10**400), "line_length_m must be a number"),
 ])
 def test_bad_line_mixes_are_refused_in_one_line(kw, match):
     with pytest.raises(ValueError, match=match) as e:
@@ -243,4 +245,7 @@ def test_a_benchmark_case_names_one_line(tmp_path):
     p.write_text("name: s\ncases:\n  - name: c\n    env: cpvt_env/ActivePantographLine-v0\n    speeds_kmh: [300]\n"
                  "    episodes: 1\n    env_kwargs: {line: [realistic, ideal]}\n")
     with pytest.raises(ConfigError, match=r"cases\[0\]\.env_kwargs\.line: one line config per case"):
+        load_suite(str(p))
+    p.write_text(p.read_text().replace("{line: [realistic, ideal]}", "{line: realistic, line_weights: [1, 1]}"))
+    with pytest.raises(ConfigError, match=r"cases\[0\]\.env_kwargs\.line_weights: not a case option"):
         load_suite(str(p))

@@ -104,9 +104,12 @@ def load_suite(name_or_path: str) -> dict:
             raise ConfigError(f"{where}.env_kwargs.line: line cases name env {LINE_ENV_ID} (the scorecard runs test "
                               "lines there)")
         kw_c = c.get("env_kwargs") if isinstance(c.get("env_kwargs"), dict) else {}
-        if isinstance(kw_c.get("line"), (list, tuple)) or "line_weights" in kw_c:
+        if isinstance(kw_c.get("line"), (list, tuple)) and len(kw_c["line"]) > 1:
             raise ConfigError(f"{where}.env_kwargs.line: one line config per case (a scorecard row is one line), "
                               f"not a line mix")
+        if "line_weights" in kw_c:
+            raise ConfigError(f"{where}.env_kwargs.line_weights: not a case option (a case runs one line config; "
+                              f"a line mix and its weights are for training)")
         sp = c["speeds_kmh"]
         if not isinstance(sp, list) or not sp or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                          and 0 < v < 1000 for v in sp):

@@ -149,11 +149,19 @@ from .observation import ObservationLayout
 RESET_OPTIONS = frozenset({"line_seed", "speed_kmh", "line_index"})
 
 
+def _finite(v) -> bool:
+    """``math.isfinite`` that reads an int too large for a float as not finite (no OverflowError)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _range(name, value, lo, hi, integer=False):
     """(low, high) of a number or a 2-sequence inside [lo, hi]; ValueError naming ``name``."""
     vals = tuple(value) if isinstance(value, (tuple, list)) else (value, value)
     ok = len(vals) == 2 and all(not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
-                                and math.isfinite(v) and lo <= v <= hi for v in vals) and vals[0] <= vals[1]
+                                and _finite(v) and lo <= v <= hi for v in vals) and vals[0] <= vals[1]
     if integer:
         ok = ok and all(float(v).is_integer() for v in vals)
     if not ok:
@@ -191,7 +199,7 @@ def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
     w = list(weights) if isinstance(weights, (list, tuple, np.ndarray)) else None
     if w is None or len(w) != len(cfgs) or not all(
             not isinstance(v, (bool, np.bool_)) and isinstance(v, (int, float, np.integer, np.floating))
-            and math.isfinite(v) and v > 0 for v in w):
+            and _finite(v) and v > 0 for v in w):
         raise ValueError(f"line_weights must be a list of {len(cfgs)} positive numbers, one per config of the line "
                          f"option, got {weights!r}")
     w = np.array(w, float)
@@ -201,7 +209,7 @@ def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
 
 def _positive(name, value, lo=0.0, hi=math.inf):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not (math.isfinite(value) and lo < value <= hi):
+            or not (_finite(value) and lo < value <= hi):
         raise ValueError(f"{name} must be a number in ({lo:g}, {hi:g}], got {value!r}")
     return float(value)
 
@@ -265,19 +273,19 @@ class ActivePantographLineEnv(gym.Env):
                 raise ValueError(f"target_force_N must be a number in (0, 1000] N or 'quasi_static', "
                                  f"got {target_force_N!r}") from None
         if isinstance(position_error_m, bool) or not (isinstance(position_error_m, (int, float, np.integer, np.floating))
-                                                      and math.isfinite(position_error_m) and position_error_m >= 0):
+                                                      and _finite(position_error_m) and position_error_m >= 0):
             raise ValueError(f"position_error_m must be a non-negative number, got {position_error_m!r}")
         self.position_error_m = float(position_error_m)
         if isinstance(odometry_error_pct, bool) or not (isinstance(odometry_error_pct, (int, float, np.integer,
                                                                                          np.floating))
-                                                        and math.isfinite(odometry_error_pct)
+                                                        and _finite(odometry_error_pct)
                                                         and 0 <= odometry_error_pct <= 10):
             raise ValueError(f"odometry_error_pct must be a number in [0, 10] %, got {odometry_error_pct!r}")
         self.odometry_error_pct = float(odometry_error_pct)
         self.balise_spacing_m = None if balise_spacing_m is None else \
             _positive("balise_spacing_m", balise_spacing_m, 10.0, 100_000.0)
         if not isinstance(preview_m, (tuple, list)) or not all(
-                not isinstance(d, bool) and isinstance(d, (int, float)) and math.isfinite(d) and 0 <= d <= 100
+                not isinstance(d, bool) and isinstance(d, (int, float)) and _finite(d) and 0 <= d <= 100
                 for d in preview_m):
             raise ValueError(f"preview_m must be a list of distances in [0, 100] m, got {preview_m!r}")
         self.preview_m = tuple(float(d) for d in preview_m)
@@ -364,7 +372,7 @@ class ActivePantographLineEnv(gym.Env):
             raise ValueError(f"reset options: line_index must be a whole number in 0..{n_mix - 1} (the line "
                              f"option's configs), got {index!r}")
         speed = opts.get("speed_kmh", float(rng.uniform(*self.speed_range)))
-        if isinstance(speed, bool) or not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+        if isinstance(speed, bool) or not (isinstance(speed, (int, float)) and _finite(speed) and speed > 0):
             raise ValueError(f"reset options: speed_kmh must be a positive number of km/h, got {speed!r}")
         try:
             line = self._line(int(line_seed), int(index))
@@ -378,8 +386,10 @@ class ActivePantographLineEnv(gym.Env):
         a = first + 2 * smax + self.run_in_m + train_m + self._ctrl_off
         b = last - 2 * smax - run_out_m - self.episode_m + self._ctrl_off
         if b <= a:
-            raise ValueError(f"line_length_m: a {line.length_m:.0f} m line is too short for a run-in of "
-                             f"{self.run_in_m:g} m and an episode of {self.episode_m:g} m"
+            raise ValueError(f"line_length_m: a {line.length_m:.0f} m line"
+                             + (f" of config {self.line_cfg.get('name', index)!r}" if n_mix > 1 else "")
+                             + f" is too short for a run-in of {self.run_in_m:g} m and an episode of "
+                             f"{self.episode_m:g} m"
                              + (f" with {self.pantographs} pantographs {self.spacing_m:g} m apart" if train_m else ""))
         x_ctrl = float(rng.uniform(a, b))
         if self.actuator_ranges:
