@@ -114,6 +114,8 @@ def test_evaluate_cli_json(tmp_path, capsys):
     (["--controller", "missing/model.zip"], "controller model not found"),
     (["--controller", "pid", "--env", "cpvt_env/ActivePantographCPVT-v0", "--track-classes", "0"],
      "--track-classes must be in 1..6"),
+    (["--controller", "pretrained-line"], "pretrained-line: trained on generated lines"),
+    (["--controller", "pid", "--env-kwargs", '{"line": "ideal"}'], "line: cpvt evaluate runs the catenary envs"),
 ])
 def test_evaluate_cli_bad_input(argv, fragment, tmp_path, capsys):
     assert main(["evaluate", *argv, "--speeds", "300", "--out", str(tmp_path)]) == 2

@@ -249,3 +249,13 @@ def test_a_benchmark_case_names_one_line(tmp_path):
     p.write_text(p.read_text().replace("{line: [realistic, ideal]}", "{line: realistic, line_weights: [1, 1]}"))
     with pytest.raises(ConfigError, match=r"cases\[0\]\.env_kwargs\.line_weights: not a case option"):
         load_suite(str(p))
+
+
+@pytest.mark.parametrize("env_id", ["cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0"])
+def test_catenary_envs_name_an_unknown_option_in_one_line(env_id):
+    """An option the catenary or CPVT env does not take (a line env option without line=, a
+    typo) is refused in one line that names it and lists the allowed ones."""
+    for kw, hint in ((dict(line_weights=[1, 1]), "give line="), (dict(speed_kmhh=300.0), "allowed: actuator")):
+        with pytest.raises(ValueError, match=f"unknown option {next(iter(kw))}.*{hint}") as e:
+            gym.make(env_id, **kw)
+        assert "\n" not in str(e.value)

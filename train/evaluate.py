@@ -154,7 +154,10 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
     if kw.get("line") is not None:
         from cpvt_env.errors import InputError
 
-        raise InputError("line: cpvt evaluate runs the catenary envs; score a controller on generated lines with "
+        given = (env_kwargs or {}).get("line") is not None
+        raise InputError(("line: cpvt evaluate runs the catenary envs" if given else
+                          f"{controller_name}: trained on generated lines (its env options carry line=); cpvt "
+                          "evaluate runs the catenary envs") + "; score a controller on generated lines with "
                          "cpvt benchmark --suite realistic (test lines, one row per line)")
     settings = {"env": env_id, "controller": controller_name, "model": _model_fingerprint(controller_name),
                 "version": cpvt_env.__version__, "seed": seed, "episodes": episodes, "env_kwargs": kw}

@@ -16,6 +16,23 @@ def is_line_env(env) -> bool:
     return isinstance(getattr(env, "unwrapped", env), ActivePantographLineEnv)
 
 
+def _catenary_env_options(env_class, kwargs: dict, env_id: str) -> None:
+    """Refuse (one line) an option the catenary or CPVT env does not have, naming the line
+    env's options apart (they need ``line=``)."""
+    import inspect
+
+    from .line_env import ActivePantographLineEnv
+
+    allowed = set(inspect.signature(env_class.__init__).parameters) - {"self", "kwargs"}
+    if env_class is not ActivePantographEnv:  # the CPVT env passes its options on to the catenary env's
+        allowed |= set(inspect.signature(ActivePantographEnv.__init__).parameters) - {"self", "kwargs"}
+    unknown = sorted(set(kwargs) - allowed - {"render_mode"})
+    if unknown:
+        line_only = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - allowed
+        hint = " (options of the line env: give line=...)" if set(unknown) <= line_only else ""
+        raise ValueError(f"{env_id}: unknown option {', '.join(unknown)}{hint}; allowed: {', '.join(sorted(allowed))}")
+
+
 def _line_env_options(kwargs: dict) -> None:
     """Refuse (one line) an option the line env does not have."""
     from .line_env import ActivePantographLineEnv
@@ -37,6 +54,7 @@ def make_active_pantograph(line=None, **kwargs):
     :class:`~cpvt_env.envs.line_env.ActivePantographLineEnv` (``cpvt_env/ActivePantographLine-v0``),
     with that env's options (``line_seed`` or ``line_seeds``, ``episode_km`` or ``episode_m``, ...)."""
     if line is None:
+        _catenary_env_options(ActivePantographEnv, kwargs, "cpvt_env/ActivePantograph-v0")
         return ActivePantographEnv(**kwargs)
     from .line_env import ActivePantographLineEnv
 
@@ -51,6 +69,7 @@ def make_active_pantograph_cpvt(line=None, **kwargs):
     if line is not None:
         raise ValueError("line: the CPVT env (cpvt_env/ActivePantographCPVT-v0) runs on a catenary config only; "
                          "generated lines run on the CP model: cpvt_env/ActivePantograph-v0 with line=...")
+    _catenary_env_options(ActivePantographCPVTEnv, kwargs, "cpvt_env/ActivePantographCPVT-v0")
     return ActivePantographCPVTEnv(**kwargs)
 
 
