@@ -259,3 +259,9 @@ def test_catenary_envs_name_an_unknown_option_in_one_line(env_id):
         with pytest.raises(ValueError, match=f"unknown option {next(iter(kw))}.*{hint}") as e:
             gym.make(env_id, **kw)
         assert "\n" not in str(e.value)
+
+
+def test_a_too_short_line_of_a_mix_names_its_config():
+    env = gym.make(LINE, **dict(MIX, line_length_m=1000.0, run_in_m=200.0, episode_m=600.0))
+    with pytest.raises(ValueError, match="line of config 'ideal' is too short"):
+        env.reset(seed=0, options={"line_index": 1})

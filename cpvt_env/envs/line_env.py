@@ -387,7 +387,7 @@ class ActivePantographLineEnv(gym.Env):
         b = last - 2 * smax - run_out_m - self.episode_m + self._ctrl_off
         if b <= a:
             raise ValueError(f"line_length_m: a {line.length_m:.0f} m line"
-                             + (f" of config {self.line_cfg.get('name', index)!r}" if n_mix > 1 else "")
+                             + (f" of config {self.line_cfgs[int(index)].get('name', int(index))!r}" if n_mix > 1 else "")
                              + f" is too short for a run-in of {self.run_in_m:g} m and an episode of "
                              f"{self.episode_m:g} m"
                              + (f" with {self.pantographs} pantographs {self.spacing_m:g} m apart" if train_m else ""))
