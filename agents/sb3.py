@@ -46,7 +46,7 @@ class SB3Controller(Controller):
     name = "sb3"
 
     def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None):
-        from .safe_model import has_safe_form, load_policy, refuse_pickle, stem_of
+        from .safe_model import has_safe_form, load_policy, stem_of
 
         self.path = Path(path)
         self._zoo = Path(zoo_params) if zoo_params is not None else None
@@ -59,10 +59,8 @@ class SB3Controller(Controller):
                 self.clip_obs, self.eps = float(norm["clip_obs"]), float(norm["epsilon"])
         elif not self.path.is_file():
             raise FileNotFoundError(f"controller model not found: {self.path}")
-        elif not trust_pickle:
-            refuse_pickle(self.path)
         else:
-            self._load_pickled(stem)
+            self._load_pickled(stem, trust_pickle)
         self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
         self.env_id = None  # the env it was trained on, where its run says so
         if self._zoo is not None:  # an rl-zoo3 run: env options from its config.yml / args.yml
@@ -71,7 +69,6 @@ class SB3Controller(Controller):
         run_dir = self.path.parent
         if not (run_dir / "config.yaml").is_file() and run_dir.name in ("checkpoints", "eval"):
             run_dir = run_dir.parent
-        self.env_kwargs, self.schedule, self.scale = {}, None, 0.0
         cfg_path = run_dir / "config.yaml"
         if cfg_path.is_file():  # the training run's env options (observation layout, actuator)
             from cpvt_env.config import read_yaml_file
@@ -89,8 +86,13 @@ class SB3Controller(Controller):
                     raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
                 self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
 
-    def _load_pickled(self, stem: Path) -> None:
-        """The SB3 zip and the ``vecnormalize.pkl`` beside it (trusted: this unpickles)."""
+    def _load_pickled(self, stem: Path, trust_pickle: bool) -> None:
+        """The SB3 zip and the ``vecnormalize.pkl`` beside it: these unpickle, so only with
+        ``trust_pickle`` (the user's explicit flag); otherwise the one-line refusal."""
+        from .safe_model import refuse_pickle
+
+        if not trust_pickle:
+            refuse_pickle(self.path)
         import pickle
 
         from stable_baselines3 import PPO, SAC, TD3
