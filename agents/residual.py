@@ -23,7 +23,6 @@ import numpy as np
 from gymnasium import spaces
 
 from cpvt_env.envs import is_line_env
-from cpvt_env.envs.line_env import catenary_name
 
 from .line_schedule import LineFeedforwardSchedule, LineScheduleSet, load_schedule
 
@@ -97,7 +96,7 @@ def _check_schedule(schedule, env) -> None:
     if isinstance(schedule, LineScheduleSet):
         if not is_line_env(env):
             raise ValueError("a line schedule set (one schedule per catenary of a line mix) runs on the line env")
-        missing = sorted({catenary_name(c) for c in u.line_cfgs} - set(schedule.catenaries))
+        missing = sorted(set(u.catenaries) - set(schedule.catenaries))
         if missing:
             raise ValueError(f"line feedforward schedules for catenaries {', '.join(schedule.catenaries)}; this env's "
                              f"lines also run on {', '.join(missing)}")

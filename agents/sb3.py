@@ -168,9 +168,7 @@ class SB3Controller(Controller):
             if not is_line_env(env):
                 sched = base.refit(env, seed)
             elif isinstance(base, LineScheduleSet):  # the tables of the env's catenary
-                from cpvt_env.envs.line_env import catenary_name
-
-                cats = sorted({catenary_name(c) for c in env.unwrapped.line_cfgs})
+                cats = sorted(env.unwrapped.catenaries)
                 if len(cats) > 1:
                     raise ValueError(f"{self.path}: trained on a line mix; score it on lines of one catenary "
                                      f"(the env's line option mixes {', '.join(cats)}: name one line config)")

@@ -114,24 +114,21 @@ def _fit_schedule_set(kw: dict, fit):
     """A line mix's schedules, one per catenary (:class:`~cpvt_agents.line_schedule.LineScheduleSet`):
     each fitted by ``fit(kwargs, label)`` on the mix's lines of that catenary (with their
     weights; the span classes of the first of them)."""
-    import gymnasium as gym
-
     from cpvt_agents.line_schedule import LineScheduleSet
 
-    from cpvt_env.envs.line_env import catenary_name
+    from cpvt_env.envs.line_env import catenary_name, line_mix
 
-    probe = gym.make(LINE_ENV_ID, **{k: v for k, v in kw.items() if k in ("line", "line_weights")}).unwrapped
-    weights = probe.line_weights
+    cfgs, weights = line_mix(kw["line"], kw.get("line_weights"))
     groups: dict = {}
-    for i, c in enumerate(probe.line_cfgs):
+    for i, c in enumerate(cfgs):
         groups.setdefault(catenary_name(c), []).append(i)
     schedules = {}
     for cat, idx in groups.items():
-        sub = dict(kw, line=[kw["line"][i] for i in idx])
-        sub["line_weights"] = [float(weights[i]) for i in idx] if len(idx) > 1 else None
-        if sub["line_weights"] is None:
-            sub.pop("line_weights")
-            sub["line"] = sub["line"][0]
+        if len(idx) == 1:
+            sub = {k: v for k, v in kw.items() if k != "line_weights"}
+            sub["line"] = kw["line"][idx[0]]
+        else:
+            sub = dict(kw, line=[kw["line"][i] for i in idx], line_weights=[float(weights[i]) for i in idx])
         schedules[cat] = fit(sub, cat)
     return LineScheduleSet(schedules)
 

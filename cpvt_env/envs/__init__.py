@@ -16,19 +16,22 @@ def is_line_env(env) -> bool:
     return isinstance(getattr(env, "unwrapped", env), ActivePantographLineEnv)
 
 
+def _init_options(*classes) -> set:
+    """The keyword options the constructors of ``classes`` take (their signatures)."""
+    import inspect
+
+    return set().union(*(inspect.signature(c.__init__).parameters for c in classes)) - {"self", "kwargs"}
+
+
 def _catenary_env_options(env_class, kwargs: dict, env_id: str) -> None:
     """Refuse (one line) an option the catenary or CPVT env does not have, naming the line
     env's options apart (they need ``line=``)."""
-    import inspect
-
     from .line_env import ActivePantographLineEnv
 
-    allowed = set(inspect.signature(env_class.__init__).parameters) - {"self", "kwargs"}
-    if env_class is not ActivePantographEnv:  # the CPVT env passes its options on to the catenary env's
-        allowed |= set(inspect.signature(ActivePantographEnv.__init__).parameters) - {"self", "kwargs"}
+    allowed = _init_options(env_class, ActivePantographEnv)  # the CPVT env passes its options on to it
     unknown = sorted(set(kwargs) - allowed - {"render_mode"})
     if unknown:
-        line_only = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - allowed
+        line_only = _init_options(ActivePantographLineEnv) - allowed
         hint = " (options of the line env: give line=...)" if set(unknown) <= line_only else ""
         raise ValueError(f"{env_id}: unknown option {', '.join(unknown)}{hint}; allowed: {', '.join(sorted(allowed))}")
 
@@ -37,9 +40,7 @@ def _line_env_options(kwargs: dict) -> None:
     """Refuse (one line) an option the line env does not have."""
     from .line_env import ActivePantographLineEnv
 
-    import inspect
-
-    allowed = set(inspect.signature(ActivePantographLineEnv.__init__).parameters) - {"self", "line"}
+    allowed = _init_options(ActivePantographLineEnv) - {"line"}
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise ValueError(f"with line=, the line env's options apply: {', '.join(unknown)} is not one of them "

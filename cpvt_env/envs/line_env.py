@@ -175,8 +175,9 @@ def catenary_name(line_cfg: dict) -> str:
     return str(line_cfg["_catenary"].get("name") or line_cfg["catenary"])
 
 
-def _line_mix(line, weights) -> tuple[list, np.ndarray | None]:
-    """The line option's configs (validated; one, or a mix) and the mix's probabilities."""
+def line_mix(line, weights) -> tuple[list, np.ndarray | None]:
+    """The line option's configs (validated; one, or a mix) and the mix's probabilities
+    (``None`` for one config); one-line ``ValueError`` naming the option."""
     many = isinstance(line, (list, tuple))
     items = list(line) if many else [line]
     if not items or len(items) > 16:
@@ -226,7 +227,7 @@ class ActivePantographLineEnv(gym.Env):
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
                  pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None):
         super().__init__()
-        self.line_cfgs, self.line_weights = _line_mix(line, line_weights)
+        self.line_cfgs, self.line_weights = line_mix(line, line_weights)
         self.line_index = 0
         self.line_cfg = self.line_cfgs[0]  # the episode's config (the first until a reset draws one)
         try:
@@ -338,6 +339,11 @@ class ActivePantographLineEnv(gym.Env):
     def catenary_name(self) -> str:
         """The name of the episode line's catenary config (what the line database records)."""
         return catenary_name(self.line_cfg)
+
+    @property
+    def catenaries(self) -> list:
+        """The distinct catenary names of the line option's configs, in their order."""
+        return list(dict.fromkeys(catenary_name(c) for c in self.line_cfgs))
 
     def _line(self, seed: int, index: int = 0):
         key = (index, seed)
