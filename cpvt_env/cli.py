@@ -134,6 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --line: windowed mode, simulate only the spans from BEHIND_M behind the trailing "
                         "pantograph to AHEAD_M ahead of the leading one (default: whole tension sections, exact; "
                         "its error is in docs/validation.md)")
+    s.add_argument("--window-ends", choices=("absorbing", "clamped"), default=None,
+                   help="with --window: the window's cut ends, absorbing (default: dashpots matched to each "
+                        "wire's wave impedance, so waves leave) or clamped (held at the static position; they "
+                        "reflect)")
     s.add_argument("--out", default="runs/simulate", help="output directory (default runs/simulate)")
     s.add_argument("--json", action="store_true", help="print the JSON result to stdout")
     s.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
@@ -364,8 +368,9 @@ def _cmd_simulate(args) -> int:
         raise InputError("--pantographs: the coupled CPVT model (--vehicle) carries one pantograph")
     if args.line is not None:
         return _simulate_line(args)
-    if args.length_km is not None or args.window is not None:
-        raise InputError(f"{'--length-km' if args.length_km is not None else '--window'} needs --line")
+    for opt, val in (("--length-km", args.length_km), ("--window", args.window), ("--window-ends", args.window_ends)):
+        if val is not None:
+            raise InputError(f"{opt} needs --line")
     if args.vehicle is None:
         res = simulate(args.catenary, args.pantograph, args.speed, simulation=args.simulation, dt=args.dt,
                        element_length=args.element_length, pantographs=args.pantographs,
@@ -405,6 +410,8 @@ def _simulate_line(args) -> int:
 
     if args.vehicle is not None:
         raise InputError("--line runs the catenary-pantograph model; --vehicle does not apply")
+    if args.window_ends is not None and args.window is None:
+        raise InputError("--window-ends needs --window (whole tension sections have their anchors as ends)")
     for opt, val, default in (("--catenary", args.catenary, "en50318"), ("--dt", args.dt, None),
                               ("--element-length", args.element_length, None)):
         if val != default:
@@ -414,7 +421,8 @@ def _simulate_line(args) -> int:
                               length_m=None if args.length_km is None else 1000.0 * args.length_km,
                               simulation=args.simulation, pantographs=args.pantographs,
                               spacing_m=args.spacing_m if args.pantographs > 1 else 0.0,
-                              window=args.window, progress=_progress_wanted(args))
+                              window=args.window, window_ends=args.window_ends or "absorbing",
+                              progress=_progress_wanted(args))
     out = Path(args.out)
     paths = res.save(out)
     paths.append(plot_line_run(res, out / "line_run.png"))

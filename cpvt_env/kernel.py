@@ -11,8 +11,9 @@ Per step of one subsystem (``n`` beam DOFs, ``p`` body DOFs, ``n_c`` contacts):
 
 1. contact geometry (:func:`_contact_geometry`) and right-hand side from two
    symmetric banded mat-vecs (:func:`_rhs`; Rayleigh damping lets ``C`` be
-   folded into ``M`` and ``K``) plus the ``alpha_f``-weighted nonlinear forces
-   of the previous step;
+   folded into ``M`` and ``K``), the forces of the dashpots to ground (the
+   absorbing ends of a window cut from a structure: ``dp_dof``, ``dp_c``) and the
+   ``alpha_f``-weighted nonlinear forces of the previous step;
 2. one banded LDL^T solve for the *base* accelerations (contact and bar
    corrections of this step left out) and a ``p x p`` product for the body
    (:func:`_base_solve`);
@@ -77,6 +78,8 @@ KernelData = namedtuple(
         "c_sign",  # (n_c,) +1 (body below the beam) or -1 (body above)
         "c_k",  # (n_c,) N/m penalty stiffness
         "rec_dofs",  # (n_rec,) int: beam DOFs whose displacement is recorded every step
+        "dp_dof",  # (n_dp,) int: beam DOFs with a dashpot to ground (absorbing ends of a cut structure)
+        "dp_c",  # (n_dp,) dashpot coefficients, N·s/m (already in the effective matrix of the factor)
     ],
 )
 
@@ -403,6 +406,11 @@ def _rhs(D, S):
         if S.slack[j] != 0:
             r[D.d_lo[j]] += af * S.c_prev[j]
             r[D.d_up[j]] -= af * S.c_prev[j]
+    if D.dp_dof.shape[0]:  # dashpots: their force at the predictor velocity (C v~, as Rayleigh C enters)
+        c1 = (1.0 - af) * D.coef[0] * (1.0 - D.coef[3])
+        for j in range(D.dp_dof.shape[0]):
+            d = D.dp_dof[j]
+            r[d] -= D.dp_c[j] * (S.v[d] + c1 * S.a[d])
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -962,6 +970,9 @@ def check_run(Ds, Ss, Hs, A, L, rows: int | None = None) -> None:
             raise ValueError(where + "inverse windows of the bars outside the beam DOFs")
         if np.any((D.rec_dofs < 0) | (D.rec_dofs >= n)):
             raise ValueError(where + "recorded DOF outside the beam DOFs")
+        if D.dp_c.shape != D.dp_dof.shape or D.dp_dof.ndim != 1 or np.any((D.dp_dof < 0) | (D.dp_dof >= n)) \
+                or not np.all(np.isfinite(D.dp_c)) or np.any(D.dp_c < 0.0):
+            raise ValueError(where + "dashpots: one finite coefficient >= 0 per DOF, each DOF inside the beam DOFs")
         if np.any(S.anew[n:] != 0.0) or np.any(S.x1[:BW] != 0.0) or np.any(S.x1[BW + n:] != 0.0) \
                 or np.any(S.x2[:BW] != 0.0) or np.any(S.x2[BW + n:] != 0.0):
             raise ValueError(where + "the padding of anew, x1 or x2 must be zero (the band sweeps read it)")

@@ -68,7 +68,9 @@ class SectionSystem(CoupledSystem):
 @dataclass
 class Piece:
     """What of a section a stack holds: its kernel data, from section DOF ``a`` (``n`` DOFs)
-    and contact-line node ``n0``, and the section's bars it has (``bars``)."""
+    and contact-line node ``n0``, and the section's bars it has (``bars``). ``K_cut``:
+    what the piece's stiffness takes away from the section's rows and columns ``a .. a + n``
+    (sparse ``n x n``: the severed elements' shares at absorbing ends), else ``None``."""
 
     data: KernelData
     a: int
@@ -77,23 +79,98 @@ class Piece:
     k: int
     i0: int
     i1: int
+    K_cut: object = None
 
     @property
     def n(self) -> int:
         return int(self.data.Dinv.shape[0])
 
+    def static_stiffness(self, K_section) -> sp.csr_matrix:
+        """The piece's stiffness (``n x n``, N/m) from its section's ``K_section``."""
+        K = sp.csr_matrix(K_section)[self.a:self.a + self.n, self.a:self.a + self.n]
+        return K if self.K_cut is None else (K - self.K_cut).tocsr()
 
-def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
+
+WINDOW_ENDS = ("absorbing", "clamped")
+
+
+def _cut_elements(st, a: int, b: int, nA: int, nB: int) -> list:
+    """The wire elements a cut to nodes ``nA .. nB`` (DOFs ``a .. b-1``) severs: for each,
+    ``(wire, element DOF map (4,), element length m, inside positions in the map (2,))``."""
+    cuts = []
+    if a > 0:
+        cuts.append((nA, nA - 1))
+    if b < st.n_dof:
+        cuts.append((nB, nB + 1))
+    out = []
+    for wire in st.wires:
+        first, last = wire.first, wire.first + len(wire.dofs) - 1
+        for ni, no in cuts:
+            if not (first <= min(ni, no) and max(ni, no) <= last):
+                continue
+            e = min(ni, no) - first
+            E = wire.element_dofs()[e]
+            inside = (2, 3) if no < ni else (0, 1)
+            if not all(a <= E[q] < b for q in inside) or any(a <= E[q] < b for q in {0, 1, 2, 3} - set(inside)):
+                raise SimulationError(f"wire {wire.name}: its element at node {min(ni, no)} does not cross the cut")
+            h = float(st.x[first + e + 1] - st.x[first + e])
+            out.append((wire, E, h, inside))
+    return out
+
+
+def _absorbing_ends(sysk, a: int, b: int, nA: int, nB: int, sub: np.ndarray, band: dict):
+    """Make the cut to DOFs ``a .. b-1`` end in dashpots instead of clamps, in place: each
+    severed wire element's share is taken out of its inside node (mass, stiffness, effective
+    matrix ``sub`` in lower band storage, ``band``'s ``MU``/``KU`` in the kernel's upper
+    storage), and the inside node's ``w`` gets a dashpot to ground of the wire's wave
+    impedance ``sqrt(T m)`` (N·s/m), which absorbs a transverse wave of a taut string
+    arriving at the end (bending makes the match approximate at short wavelengths). Returns
+    ``(dashpot DOFs, coefficients, the stiffness taken out)`` (DOFs local to the cut; the
+    last sparse ``n x n``)."""
+    from .fem import beam_mass, beam_stiffness
+
+    st, ga, dt = sysk.structure, sysk.ga, sysk.dt
+    alpha, beta = st.rayleigh
+    rows, cols, vals = [], [], []
+    dp_dof, dp_c = [], []
+    for wire, E, h, inside in _cut_elements(st, a, b, nA, nB):
+        Ke = beam_stiffness(h, wire.bending_stiffness, wire.tension)
+        Me = beam_mass(h, wire.mass_per_length)
+        Ae = ga.effective(Me, alpha * Me + beta * Ke, Ke, dt)
+        for qi in inside:
+            for qj in inside:
+                i, j = int(E[qi]) - a, int(E[qj]) - a
+                rows.append(i); cols.append(j); vals.append(Ke[qi, qj])
+                if i > j:
+                    continue
+                sub[j - i, i] -= Ae[qi, qj]
+                band["MU"][j - i, BW + i] -= Me[qi, qj]
+                band["KU"][j - i, BW + i] -= Ke[qi, qj]
+        w = int(E[inside[0]]) - a
+        c = math.sqrt(wire.tension * wire.mass_per_length)
+        sub[0, w] += (1.0 - ga.alpha_f) * ga.gamma * dt * c
+        dp_dof.append(w)
+        dp_c.append(c)
+    K_cut = sp.csr_matrix((vals, (rows, cols)), shape=(b - a, b - a))
+    return np.array(dp_dof, np.int64), np.array(dp_c, float), K_cut
+
+
+def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int, ends: str = "absorbing") -> Piece:
     """Section ``k`` cut to supports ``i0 .. i1``: the DOFs of the nodes between them, every
-    DOF outside held at zero (its static position). Band storage and the factor are the
-    sub-matrix's; inverse-column windows are the section's where the column lies four
-    window half widths (at most ``LOCAL_PATCH_MARGIN`` DOFs, at least two half widths) inside
-    the cuts (its entries have decayed below 1e-14 of its peak well before the cut),
-    recomputed on the cut structure elsewhere."""
+    DOF outside held at zero (its static position). ``ends``: ``"absorbing"`` (the severed
+    wire elements removed and a dashpot of each wire's wave impedance at its end, so that
+    waves leave the window; :func:`_absorbing_ends`) or ``"clamped"`` (the end nodes still
+    tied to the outside DOFs held at zero, which reflects the waves). Band storage and the
+    factor are the cut matrix's; inverse-column windows are the section's where the column
+    lies four window half widths (at most ``LOCAL_PATCH_MARGIN`` DOFs, at least two half
+    widths) inside the cuts (its entries have decayed below 1e-14 of its peak well before
+    the cut), recomputed on the cut structure elsewhere."""
     import scipy.linalg as sla
 
     from .system import LOCAL_PATCH_MARGIN, _ldl, _upper_diagonals, band_block
 
+    if ends not in WINDOW_ENDS:
+        raise InputError(f"window ends must be one of {', '.join(WINDOW_ENDS)}, got {ends!r}")
     st, D = sysk.structure, sysk.data
     n_s, n_node = st.n_dof, st.n_node
     sup = st.support_nodes
@@ -102,10 +179,13 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
     b = int(st.line_dofs[nB + 1, 0]) if nB + 1 < n_node else n_s
     n = b - a
     sub = band_block(sysk.Ab, a, b)
-    L = _ldl(sla.cholesky_banded(sub, lower=True))
     band = {}
     for name in ("MU", "KU"):  # the cut's rows, stored as the kernel stores them (padded, tails zero)
         band[name] = _upper_diagonals(getattr(D, name)[:, BW + a:BW + b])
+    dp_dof, dp_c, K_cut = np.zeros(0, np.int64), np.zeros(0), None
+    if ends == "absorbing":
+        dp_dof, dp_c, K_cut = _absorbing_ends(sysk, a, b, nA, nB, sub, band)
+    L = _ldl(sla.cholesky_banded(sub, lower=True))
     seg = []
     for s0, s1, bd in D.seg:
         lo, hi = max(s0, a), min(s1, b)
@@ -152,9 +232,9 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int) -> Piece:
         zs=D.zs[nodes].copy(), Zc_start=Zc_start, Zc=Zc, Zd_start=Zd_start, Zd=Zd,
         d_lo=D.d_lo[bars] - a, d_up=D.d_up[bars] - a, d_delta0=D.d_delta0[bars], d_dk=D.d_dk[bars],
         c_dof=D.c_dof, c_line=D.c_line, c_opt=D.c_opt, c_off=D.c_off, c_sign=D.c_sign, c_k=D.c_k,
-        rec_dofs=np.zeros(0, np.int64))
+        rec_dofs=np.zeros(0, np.int64), dp_dof=dp_dof, dp_c=dp_c)
     data = KernelData(*(np.ascontiguousarray(x) for x in data))
-    return Piece(data, a, nA, bars, k, i0, i1)
+    return Piece(data, a, nA, bars, k, i0, i1, K_cut)
 
 
 def _patch_columns(sub: np.ndarray, fixed: np.ndarray, cols: list, margin: int) -> list:
@@ -252,7 +332,7 @@ class LineSimulation:
 
     def __init__(self, line, pantograph_cfg: dict, sim_cfg: dict, speed_kmh: float, pantographs: int = 1,
                  spacing_m: float = 0.0, start_m: float | None = None, streaming: bool = True,
-                 window: tuple[float, float] | None = None, actuators=()):
+                 window: tuple[float, float] | None = None, actuators=(), window_ends: str = "absorbing"):
         t_start = time.perf_counter()
         if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh) and speed_kmh > 0):
             raise InputError(f"speed_kmh must be a positive number, got {speed_kmh!r}")
@@ -283,6 +363,9 @@ class LineSimulation:
             if not self.streaming:
                 raise InputError("window needs streaming (the windowed mode moves the simulated spans)")
         self.window = None if window is None else (float(window[0]), float(window[1]))
+        if window_ends not in WINDOW_ENDS:
+            raise InputError(f"window_ends must be one of {', '.join(WINDOW_ENDS)}, got {window_ends!r}")
+        self.window_ends = window_ends
         self._pieces: dict = {}
         panto = build_pantograph(pantograph_cfg)
         self.p1 = panto.n_dof
@@ -365,7 +448,7 @@ class LineSimulation:
         if key not in self._pieces:
             t0 = time.perf_counter()
             self._pieces[key] = (Piece(sysk.data, 0, 0, np.arange(len(sysk.data.d_lo)), k, i0, i1)
-                                 if (i0, i1) == (0, n_sup - 1) else window_piece(sysk, k, i0, i1))
+                                 if (i0, i1) == (0, n_sup - 1) else window_piece(sysk, k, i0, i1, self.window_ends))
             self.build_s += time.perf_counter() - t0
             if len(self._pieces) > 64:  # windows behind the train are not needed again
                 for old in [q for q in self._pieces if q[0] < k][:16]:
@@ -481,6 +564,8 @@ class LineSimulation:
             parts["d_up"].append(d.d_up + off)
             parts["d_delta0"].append(d.d_delta0)
             parts["d_dk"].append(d.d_dk)
+            parts["dp_dof"].append(d.dp_dof + off)
+            parts["dp_c"].append(d.dp_c)
         first = datas[active[0]]
         n_c = self.n_slots * self.n_p
         c_dof = np.tile(first.c_dof, self.n_slots)
@@ -498,7 +583,8 @@ class LineSimulation:
             c_dof=c_dof, c_line=np.repeat(np.arange(self.n_slots, dtype=np.int64), self.n_p),
             c_opt=np.ones(n_c, np.int64), c_off=np.tile(first.c_off, self.n_slots),
             c_sign=np.tile(first.c_sign, self.n_slots), c_k=np.tile(first.c_k, self.n_slots),
-            rec_dofs=np.zeros(0, np.int64))
+            rec_dofs=np.zeros(0, np.int64), dp_dof=np.concatenate(parts["dp_dof"]),
+            dp_c=np.concatenate(parts["dp_c"]))
         D = KernelData(*(np.ascontiguousarray(a) for a in D))
         return D, offs
 
@@ -533,7 +619,7 @@ class LineSimulation:
         rows, cols, vals, fixed, geo = [], [], [], [], []
         for k in touched:
             st, off, pc = self.system(k).structure, loc[k], pcs[k]
-            Kc = sp.coo_matrix(sp.csr_matrix(st.K)[pc.a:pc.a + pc.n, pc.a:pc.a + pc.n])  # the rest held at rest
+            Kc = sp.coo_matrix(pc.static_stiffness(st.K))  # the rest held at rest
             rows.append(Kc.row + off); cols.append(Kc.col + off); vals.append(Kc.data)
             fd = np.asarray(st.fixed_dofs)
             fixed.append(fd[(fd >= pc.a) & (fd < pc.a + pc.n)] - pc.a + off)
@@ -937,7 +1023,7 @@ class LineSimulation:
 def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300.0, *, seed: int = 0,
                   length_m: float | None = None, simulation="default", pantographs: int = 1,
                   spacing_m: float = 0.0, window: tuple[float, float] | None = None,
-                  progress: bool = False) -> tuple["LineResult", object]:
+                  window_ends: str = "absorbing", progress: bool = False) -> tuple["LineResult", object]:
     """Generate line ``line`` (config NAME or PATH) with ``seed`` and ``length_m`` and run
     the pantographs along it: ``(LineResult, Line)``. ``wall_s`` includes every build."""
     from .line import generate_line, load_line
@@ -946,7 +1032,8 @@ def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300
     t0 = time.perf_counter()
     _, pan, sim = resolve_configs("en50318", pantograph, simulation)
     ln = generate_line(load_line(line), seed, length_m)
-    ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m, window=window)
+    ls = LineSimulation(ln, pan, sim, speed_kmh, pantographs=pantographs, spacing_m=spacing_m, window=window,
+                        window_ends=window_ends)
     ls.check_analysable()
     res = ls.run(progress=progress)
     res.wall_s = time.perf_counter() - t0

@@ -83,7 +83,7 @@ class CoupledSystem:
             d_dk=(st.dropper_k_tension - st.dropper_k_compression) if n_drop else np.zeros(0),
             c_dof=self.contacts[0], c_line=np.zeros(n_c, np.int64), c_opt=np.zeros(n_c, np.int64),
             c_off=self.contacts[1], c_sign=self.contacts[2], c_k=self.contacts[3],
-            rec_dofs=st.rec_dofs.copy(),
+            rec_dofs=st.rec_dofs.copy(), dp_dof=np.zeros(0, np.int64), dp_c=np.zeros(0),
         )
         # one memory layout for every field, so the data of all subsystems share one compiled type
         self.data = KernelData(*(np.ascontiguousarray(a) for a in self.data))

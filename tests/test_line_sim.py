@@ -162,11 +162,12 @@ def test_inverse_windows_by_selected_inversion_equal_triangular_solves(catenary)
 
 
 def test_windowed_mode_against_whole_sections(configs, nominal2):
-    """The windowed mode (450 m ahead, 250 m behind) against whole sections at 300 km/h:
-    the mean within 0.1 % and sigma within 1 %. The extremes are NOT within 1 % (measured
-    on this line: max +0.4 %, min +10.4 % at the overlap; docs/validation.md): dropping the
-    spans behind makes waves that catch the pantograph (wave speed > train speed), so the
-    exact mode stays the default."""
+    """The windowed mode (450 m ahead, 250 m behind, absorbing ends) against whole sections
+    at 300 km/h: the mean within 0.1 % and sigma within 1 %. The extremes are NOT within
+    1 % (measured on this line: max -0.4 %, min +5.6 % at the overlap; clamped ends: +0.4 %
+    and +10.4 %; docs/validation.md): the waves the window drops (those beyond its ends,
+    and those an anchor ahead would have sent back) do not come back to the pantograph, so
+    the exact mode stays the default."""
     pan, sim = configs
     whole = LineSimulation(nominal2, pan, sim, 300.0)
     exact = whole.run()
@@ -180,6 +181,9 @@ def test_windowed_mode_against_whole_sections(configs, nominal2):
 
 def test_window_option_checked(configs, nominal2):
     pan, sim = configs
+    for bad in ("open", None, 1):
+        with pytest.raises(InputError, match="window_ends must be one of absorbing, clamped"):
+            LineSimulation(nominal2, pan, sim, 300.0, window=(300.0, 300.0), window_ends=bad)
     for bad in ((100.0, 300.0), (300.0,), "wide", (float("nan"), 300.0)):
         with pytest.raises(InputError, match="window"):
             LineSimulation(nominal2, pan, sim, 300.0, window=bad)
@@ -216,6 +220,9 @@ def test_cli_simulate_line_writes_results(tmp_path, capsys):
     (["--line", "ideal", "--vehicle", "ave_s103"], "--vehicle does not apply"),
     (["--length-km", "3"], "--length-km needs --line"),
     (["--window", "300,300"], "--window needs --line"),
+    (["--window-ends", "clamped"], "--window-ends needs --line"),
+    (["--line", "ideal", "--window-ends", "clamped"], "--window-ends needs --window"),
+    (["--line", "ideal", "--window", "300,300", "--window-ends", "open"], "--window-ends"),
     (["--line", "ideal", "--pantographs", "3", "--spacing-m", "400"], "too short"),
 ])
 def test_cli_simulate_line_bad_args_exit_2(tmp_path, capsys, args, fragment):
@@ -264,3 +271,86 @@ def test_line_closed_loop_inputs_checked(configs, ideal3):
         ls.advance(-1)
     with pytest.raises(InputError, match="pantograph"):
         ls.measurements(3)
+
+
+def _free_wave_energy_left(configs, line, ends, x_pulse, direction, t_end, ell=8.0):
+    """Free vibration of section 0 of ``line`` cut to supports 4 .. 12 (``ends``): a
+    Gaussian pulse of width ``ell`` (m) at ``x_pulse`` (m) on the contact wire and the
+    messenger together (the droppers unstrained), travelling ``direction`` (+1 to +x) at
+    their common wave speed, no pantograph. Returns the window's energy at ``t_end`` (s)
+    over its energy at 0."""
+    import scipy.sparse as sp
+
+    from cpvt_env.kernel import BW, Histories, advance_runs, check_run, new_run_list
+    from cpvt_env.line_sim import window_piece
+    from cpvt_env.simulation import _no_links
+
+    pan, sim = configs
+    run = LineSimulation(line, pan, sim, 300.0, window=(150.0, 150.0), window_ends=ends)
+    sysk = run.system(0)
+    piece = window_piece(sysk, 0, 4, 12, ends)
+    D = piece.data._replace(c_opt=np.ones_like(piece.data.c_opt))  # the contact is off this piece: absent
+    S = run._blank_state(D)
+    st = sysk.structure
+    cw, mw = st.wires[0], st.wires[1]
+    c = np.sqrt((cw.tension + mw.tension) / (cw.mass_per_length + mw.mass_per_length))  # m/s, both wires as one
+    nodes = np.arange(piece.n0, piece.n0 + len(D.xn))
+    xs = st.x[nodes]
+    f = 1e-4 * np.exp(-0.5 * ((xs - x_pulse) / ell) ** 2)  # m: small enough that no dropper goes slack (linear)
+    fp = -f * (xs - x_pulse) / ell ** 2  # slope
+    fpp = -fp * (xs - x_pulse) / ell ** 2 - f / ell ** 2
+    for wire in (cw, mw):
+        w, th = wire.dofs[nodes, 0] - piece.a, wire.dofs[nodes, 1] - piece.a
+        S.u[w], S.u[th] = f, fp
+        S.v[w], S.v[th] = -direction * c * fp, -direction * c * fpp  # u(x - c t) for +1: v = -c u'
+    K = sp.csr_matrix(piece.static_stiffness(st.K))
+    M = sp.csr_matrix(st.M)[piece.a:piece.a + piece.n, piece.a:piece.a + piece.n]
+    dt, am, af, gm, bt, cM, cK = D.coef
+    Cd = np.zeros(piece.n)
+    Cd[D.dp_dof] = D.dp_c
+    import scipy.sparse.linalg as spla
+
+    S.a[:] = spla.spsolve(sp.csc_matrix(M), -(K @ S.u) - cM * (M @ S.v) - cK * (K @ S.v) - Cd * S.v)
+    vt = S.v + (1.0 - af) * dt * (1.0 - gm) * S.a  # the predictor arrays, as the kernel's update leaves them
+    S.x1[BW:BW + piece.n] = am * S.a + cM * vt
+    S.x2[BW:BW + piece.n] = S.u + (1.0 - af) * (dt * S.v + dt * dt * (0.5 - bt) * S.a) + cK * vt
+
+    def energy():
+        return 0.5 * S.v @ (M @ S.v) + 0.5 * S.u @ (K @ S.u)
+
+    e0 = energy()
+    steps = int(round(t_end / sim["time_step_s"]))
+    m = steps + 1
+    H = Histories(t=np.zeros(m), x=np.zeros(m), lam=np.zeros((m, D.c_dof.shape[0])), y=np.zeros((m, run.body.n_dof)),
+                  w=np.zeros((m, D.c_dof.shape[0])), rec=np.zeros((m, 0)), slack=np.zeros(m, np.int64),
+                  iters=np.zeros(m, np.int64))
+    tup = ((D,), (S,), (H,), run._actuators((), m), _no_links())
+    check_run(*tup, rows=m)
+    ctl = np.zeros((1, 3), np.int64)
+    ctl[0, 0] = steps
+    advance_runs(new_run_list(tup), ctl)
+    assert ctl[0, 2] == steps and np.all(np.isfinite(S.u)) and not np.any(S.slack)
+    return energy() / e0, float(xs[0]), float(xs[-1])
+
+
+@pytest.mark.parametrize("direction", [-1, 1])
+def test_absorbing_window_ends_let_a_wave_leave(configs, nominal2, direction):
+    """A pulse (both wires, 4 m wide) in mid-span 30 m inside a window's cut, running at the
+    cut, clear of the stitch wires at the supports. By 3x the time to reach the cut, the
+    clamped ends have sent it back: the window keeps more than 80 % of its energy (damping
+    and the scattering at the droppers take the rest). The absorbing ends (dashpots
+    sqrt(T m) on each severed wire) let it go: less than half of the clamped window's energy
+    is left (measured: 0.27 and 0.88; what stays was scattered back by droppers, stitch
+    wire and steady arm before the pulse reached the cut)."""
+    pan, sim = configs
+    run = LineSimulation(nominal2, pan, sim, 300.0)
+    st = run.system(0).structure
+    sup = st.x[st.support_nodes]
+    x_pulse = sup[4] + 30.0 if direction < 0 else sup[12] - 30.0
+    cw, mw = st.wires[0], st.wires[1]
+    c = np.sqrt((cw.tension + mw.tension) / (cw.mass_per_length + mw.mass_per_length))
+    t_end = 3 * 30.0 / c
+    left = {ends: _free_wave_energy_left(configs, nominal2, ends, x_pulse, direction, t_end, ell=4.0)[0]
+            for ends in ("absorbing", "clamped")}
+    assert left["clamped"] > 0.8, left
+    assert left["absorbing"] < 0.5 * left["clamped"], left
