@@ -781,6 +781,16 @@ class LineSimulation:
         return Measurements(force, float(up[head] - up0[head]), float(vp[head]), float(up[frame] - up0[frame]),
                             float(vp[frame]), float(self.x0 + self.speed_ms * self.t + self.offsets[i]))
 
+    def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
+        """Mean head and frame displacement (m) of ``pantograph`` from the start, over the steps
+        ``start .. steps_done`` (as :meth:`measurements` reads them)."""
+        if not -self.n_p <= pantograph < self.n_p:
+            raise InputError(f"pantograph must be in 0..{self.n_p - 1}, got {pantograph!r}")
+        i = pantograph % self.n_p
+        head, frame = i * self.p1, i * self.p1 + self.p1 - 1
+        y = self.hist.y[start:self.steps_done + 1]
+        return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
+
     def advance(self, n_steps: int) -> int:
         """Integrate ``n_steps`` more physics steps (fewer at the end of the line); returns the
         steps done. The stack of sections changes between steps when due."""

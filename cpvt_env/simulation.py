@@ -569,6 +569,14 @@ class Simulation(Stepper):
         """Actuator force now (after delay and lag), N."""
         return float(self.actuators.f[actuator])
 
+    def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
+        """Mean head and frame displacement (m) of ``pantograph`` from the static start, over the
+        steps ``start .. steps_done`` (as :meth:`measurements` reads them)."""
+        sysm = self.system
+        head, frame = sysm.stage_dof(pantograph, 0), sysm.stage_dof(pantograph, -1)
+        y = self.hists[-1].y[start:self.steps_done + 1]
+        return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
+
     def run(self, progress: bool = False) -> "Result":
         """Integrate to the end of the line and analyse."""
         self.run_all(progress, desc=f"{self.speed_kmh:g} km/h")

@@ -148,6 +148,8 @@ def test_several_pantograph_options_checked():
     ({"target_force_N": -5.0}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"target_force_N": np.array([120.0, 130.0])}, "target_force_N must be a number .* or 'quasi_static'"),
     ({"position_error_m": -0.5}, "position_error_m"),
+    ({"displacement_reference": "end"}, "displacement_reference must be one of start, run_in"),
+    ({"displacement_reference": None}, "displacement_reference must be one of start, run_in"),
 ])
 def test_bad_options_one_line(kw, match):
     args = dict(FAST)
@@ -360,3 +362,38 @@ def test_catenary_env_id_takes_a_line_option():
     venv = gym.make_vec("cpvt_env/ActivePantograph-v0", 2, vectorization_mode="vector_entry_point", line="ideal",
                         line_length_m=1200.0)
     assert all(isinstance(e, ActivePantographLineEnv) for e in venv.unwrapped.envs)  # the line env's, batched
+
+
+@pytest.mark.parametrize("env_id, kw", [
+    ("cpvt_env/ActivePantographLine-v0", FAST),
+    ("cpvt_env/ActivePantograph-v0", {"speed_kmh": 300.0}),
+])
+def test_displacement_reference_run_in(env_id, kw):
+    """``displacement_reference="run_in"`` moves the observed head and frame displacements by
+    their mean over the run-in's second half (from the histories), and nothing else: the
+    same episode, every other element and the physics unchanged. On the catenary env the
+    start reference leaves the head about 1.2 units (59 mm) up at 300 km/h; the run-in
+    reference brings its mean over the section within 0.1 units of zero (passive)."""
+    runs = {}
+    for ref in ("start", "run_in"):
+        env = gym.make(env_id, displacement_reference=ref, **kw)
+        obs, _ = env.reset(seed=5)
+        sim, ctrl = env.unwrapped.sim, env.unwrapped._ctrl
+        start = env.unwrapped._start_step
+        expect = sim.displacement_means(ctrl, start // 2)
+        out = [obs]
+        while True:
+            obs, _, te, tr, _ = env.step(np.zeros(1, np.float32))
+            out.append(obs)
+            if te or tr:
+                break
+        runs[ref] = (np.array(out), expect, env.unwrapped.layout.scales)
+    (a, _, sc), (b, ref, _) = runs["start"], runs["run_in"]
+    assert a.shape == b.shape
+    others = [i for i in range(a.shape[1]) if i not in (1, 3)]
+    assert np.array_equal(a[:, others], b[:, others])
+    for i, r in ((1, ref[0]), (3, ref[1])):
+        assert np.allclose(a[:, i] - b[:, i], np.float32(r / sc[i]), atol=1e-6)
+        assert r != 0.0
+    if env_id == "cpvt_env/ActivePantograph-v0":
+        assert a[:, 1].mean() > 0.8 and abs(b[:, 1].mean()) < 0.1

@@ -30,9 +30,9 @@ and saturation; all are assumptions):
 | index | element | scaling |
 |---:|---|---|
 | 0 | measured contact force minus the target force (sensor noise ``sensor_noise_N`` rms, Gaussian) | / 100 N |
-| 1 | head displacement from its static position | / 0.05 m |
+| 1 | head displacement from its static position at the start (``displacement_reference="start"``, default), or from its mean over the second half of the passive run-in (``"run_in"``) | / 0.05 m |
 | 2 | head velocity | / 0.5 m/s |
-| 3 | frame (bottom stage) displacement from its static position | / 0.05 m |
+| 3 | frame (bottom stage) displacement, from the same reference as the head's | / 0.05 m |
 | 4 | frame velocity | / 0.5 m/s |
 | 5 | actuator force (after lag) | / ``max_force_N`` |
 | 6 | train speed | / 400 km/h |
@@ -118,7 +118,8 @@ in one batched compiled call, ``AutoresetMode.SAME_STEP``.
   and reward are unchanged): ``section_progress``, ``reward_filter_hz``,
   ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``;
   ``pantographs``, ``spacing_m``, ``controlled_pantograph``, ``reset(options=
-  {"speed_kmh"})`` and the vector entry point. The final run-out was shortened
+  {"speed_kmh"})``, the vector entry point and ``displacement_reference``
+  (2026-12-20; ``"start"`` keeps the earlier observations). The final run-out was shortened
   from the rest of the line to the filter's settling time: observations,
   rewards and actuator forces are bit-identical to before, ``info["metrics"]``
   within 1e-7 relative (measured 1e-9 to 4e-9).
@@ -186,7 +187,7 @@ class ActivePantographEnv(gym.Env):
                  first_span=None, last_span=None, preview_m=(), section_progress=False, position_error_m=0.0,
                  span_length=False, catenary_perturbation=None, final_metrics=True, vehicle=None,
                  track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), pantographs=1, spacing_m=200.0,
-                 controlled_pantograph="leading", render_mode=None):
+                 controlled_pantograph="leading", displacement_reference="start", render_mode=None):
         super().__init__()
         # every option through one validation layer (cpvt_env/envs/options.py) before anything is built
         from .options import validate_env_options
@@ -258,6 +259,8 @@ class ActivePantographEnv(gym.Env):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
         self.span_length = bool(span_length)
+        self.displacement_reference = displacement_reference
+        self._disp_ref = (0.0, 0.0)
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
                                         self.span_length)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
@@ -435,6 +438,9 @@ class ActivePantographEnv(gym.Env):
         self._done = False
         self._end_step = self._steps_to(self.sim, self.section[1])
         self._start_step = self.sim.steps_done
+        self._disp_ref = (self.sim.displacement_means(self._ctrl, self.sim.steps_done // 2)
+                          if self.displacement_reference == "run_in"
+                          else (0.0, 0.0))
         self._cmd_hist = []  # commanded force per control step (after clipping to the limit), N
         self._forces = []
         F0 = self.sim.measurements(self._ctrl).contact_force_N
@@ -465,9 +471,9 @@ class ActivePantographEnv(gym.Env):
         sc = self.layout.scales
         o = np.empty(len(self.layout), np.float32)
         o[0] = (self._measured_force(m.contact_force_N) - self.target) / sc[0]
-        o[1] = m.head_disp_m / sc[1]
+        o[1] = (m.head_disp_m - self._disp_ref[0]) / sc[1]
         o[2] = m.head_vel_m_s / sc[2]
-        o[3] = m.frame_disp_m / sc[3]
+        o[3] = (m.frame_disp_m - self._disp_ref[1]) / sc[3]
         o[4] = m.frame_vel_m_s / sc[4]
         o[5] = self.f_act / sc[5]
         o[6] = self.speed_kmh / sc[6]

@@ -46,6 +46,9 @@ option                        default             meaning
 ``preview_m``                 ``()``              m ahead: static elasticity there minus its span's mean, / mean
 ``section_progress``          ``False``           append the share of the controlled stretch done
 ``span_length``               ``False``           append the length of the span the measured position is in
+``displacement_reference``    ``"start"``         observed head/frame displacement from the static state at the
+                                                  start, or ``"run_in"``: from their mean over the run-in's
+                                                  second half (the catenary env's option of the same name)
 ``final_metrics``             ``True``            passive run-out and EN 50317 metrics at the episode end
 ``actuator_ranges``           ``None``            per-episode uniform draws of ``lag_s``, ``delay_s``,
                                                   ``sensor_noise_N``: ``{name: [low, high]}``
@@ -225,7 +228,8 @@ class ActivePantographLineEnv(gym.Env):
                  episode_m=None, run_in_m=200.0, target_force_N="quasi_static", position_error_m=0.0,
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
-                 pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None):
+                 pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None,
+                 displacement_reference="start"):
         super().__init__()
         self.line_cfgs, self.line_weights = line_mix(line, line_weights)
         self.line_index = 0
@@ -293,6 +297,13 @@ class ActivePantographLineEnv(gym.Env):
         if not isinstance(section_progress, (bool, np.bool_)):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
+        from .options import EnvOptionError, check_displacement_reference
+
+        try:
+            self.displacement_reference = check_displacement_reference(displacement_reference)
+        except EnvOptionError as exc:
+            raise ValueError(str(exc)) from None
+        self._disp_ref = (0.0, 0.0)
         if not isinstance(span_length, (bool, np.bool_)):
             raise ValueError(f"span_length must be true or false, got {span_length!r}")
         self.span_length = bool(span_length)
@@ -423,6 +434,9 @@ class ActivePantographLineEnv(gym.Env):
             self._preview = self._preview_table((self.line_index, self.line_seed), self.line)
         self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
+        self._disp_ref = (self.sim.displacement_means(self._ctrl, self.sim.steps_done // 2)
+                          if self.displacement_reference == "run_in"
+                          else (0.0, 0.0))
         self._end_step = self._start_step + int(self.episode_m / (self.sim.speed_ms * self.dt))
         self._done = False
         self._noise, self._noise_pos = np.zeros(0), 0
@@ -503,8 +517,8 @@ class ActivePantographLineEnv(gym.Env):
         span = masts[k + 1] - masts[k]
         ph = 2 * math.pi * (x - masts[k]) / span
         sc = self.layout.scales
-        o = [(self._measured_force(m.contact_force_N) - self.target) / sc[0], m.head_disp_m / sc[1],
-             m.head_vel_m_s / sc[2], m.frame_disp_m / sc[3], m.frame_vel_m_s / sc[4],
+        o = [(self._measured_force(m.contact_force_N) - self.target) / sc[0], (m.head_disp_m - self._disp_ref[0]) / sc[1],
+             m.head_vel_m_s / sc[2], (m.frame_disp_m - self._disp_ref[1]) / sc[3], m.frame_vel_m_s / sc[4],
              self.sim.actuator_force(0) / sc[5], self.speed_kmh / sc[6], math.sin(ph), math.cos(ph)]
         if self.preview_m:
             px, pe, pm = self._preview

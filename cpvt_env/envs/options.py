@@ -85,6 +85,18 @@ def _n_stages(pantograph) -> int:
     return len(cfg["stages"])
 
 
+DISPLACEMENT_REFERENCES = ("start", "run_in")
+
+
+def check_displacement_reference(v) -> str:
+    """The ``displacement_reference`` option: ``"start"`` (the observed head and frame
+    displacements are from the static state at the episode's start) or ``"run_in"`` (from
+    their mean over the passive run-in)."""
+    if not isinstance(v, str) or v not in DISPLACEMENT_REFERENCES:
+        raise EnvOptionError(f"displacement_reference must be one of {', '.join(DISPLACEMENT_REFERENCES)}, got {v!r}")
+    return v
+
+
 def validate_env_options(opts: dict, *, n_stages: int | None = None, vehicle: bool | None = None) -> dict:
     """Checks the env options in ``opts`` (the constructor's arguments; absent ones are
     not checked) and returns them normalised (floats, tuples). ``n_stages`` defaults to
@@ -161,6 +173,8 @@ def validate_env_options(opts: dict, *, n_stages: int | None = None, vehicle: bo
     for k in ("section_progress", "final_metrics", "span_length"):
         if k in opts:
             out[k] = _bool(k, opts[k])
+    if "displacement_reference" in opts:
+        check_displacement_reference(opts["displacement_reference"])
     if "position_error_m" in opts:
         out["position_error_m"] = _real("position_error_m", opts["position_error_m"], nonneg=True)
     if opts.get("catenary_perturbation") is not None:
