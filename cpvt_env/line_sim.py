@@ -783,12 +783,15 @@ class LineSimulation:
 
     def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
         """Mean head and frame displacement (m) of ``pantograph`` from the start, over the steps
-        ``start .. steps_done`` (as :meth:`measurements` reads them)."""
+        history rows ``start .. steps_done - 1`` (the steps run; row ``steps_done`` is not
+        written yet), as :meth:`measurements` reads them."""
         if not -self.n_p <= pantograph < self.n_p:
             raise InputError(f"pantograph must be in 0..{self.n_p - 1}, got {pantograph!r}")
+        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < self.steps_done:
+            raise InputError(f"start must be a step in 0..{self.steps_done - 1} (the steps run), got {start!r}")
         i = pantograph % self.n_p
         head, frame = i * self.p1, i * self.p1 + self.p1 - 1
-        y = self.hist.y[start:self.steps_done + 1]
+        y = self.hist.y[start:self.steps_done]
         return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
 
     def advance(self, n_steps: int) -> int:

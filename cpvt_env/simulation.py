@@ -571,10 +571,13 @@ class Simulation(Stepper):
 
     def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
         """Mean head and frame displacement (m) of ``pantograph`` from the static start, over the
-        steps ``start .. steps_done`` (as :meth:`measurements` reads them)."""
+        history rows ``start .. steps_done - 1`` (the steps run; row ``steps_done`` is not
+        written yet), as :meth:`measurements` reads them."""
+        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < self.steps_done:
+            raise InputError(f"start must be a step in 0..{self.steps_done - 1} (the steps run), got {start!r}")
         sysm = self.system
         head, frame = sysm.stage_dof(pantograph, 0), sysm.stage_dof(pantograph, -1)
-        y = self.hists[-1].y[start:self.steps_done + 1]
+        y = self.hists[-1].y[start:self.steps_done]
         return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
 
     def run(self, progress: bool = False) -> "Result":

@@ -397,3 +397,25 @@ def test_displacement_reference_run_in(env_id, kw):
         assert r != 0.0
     if env_id == "cpvt_env/ActivePantograph-v0":
         assert a[:, 1].mean() > 0.8 and abs(b[:, 1].mean()) < 0.1
+    # the same seed, the same reference: the catenary env's later resets restore a cached run-in
+    env = gym.make(env_id, displacement_reference="run_in", **kw)
+    refs = []
+    for _ in range(3):
+        obs, _ = env.reset(seed=5)
+        refs.append((env.unwrapped._disp_ref, obs.tobytes()))
+    assert refs[0] == refs[1] == refs[2]
+    assert refs[0][0] == ref
+
+
+def test_displacement_means_refuses_unrun_steps():
+    from cpvt_env.errors import InputError
+
+    env = gym.make("cpvt_env/ActivePantographLine-v0", **FAST)
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    for bad in (-1, sim.steps_done, 1.5, True):
+        with pytest.raises(InputError, match="start must be a step"):
+            sim.displacement_means(0, bad)
+    with pytest.raises(ValueError, match="needs a run-in of 2 physics steps"):
+        gym.make("cpvt_env/ActivePantographLine-v0", **dict(FAST, run_in_m=0.01),
+                 displacement_reference="run_in").reset(seed=0)

@@ -434,6 +434,9 @@ class ActivePantographLineEnv(gym.Env):
             self._preview = self._preview_table((self.line_index, self.line_seed), self.line)
         self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
+        if self.displacement_reference == "run_in" and self.sim.steps_done < 2:
+            raise ValueError(f"displacement_reference='run_in' needs a run-in of 2 physics steps or more; "
+                             f"run_in_m = {self.run_in_m:g} m gives {self.sim.steps_done} at {self.speed_kmh:g} km/h")
         self._disp_ref = (self.sim.displacement_means(self._ctrl, self.sim.steps_done // 2)
                           if self.displacement_reference == "run_in"
                           else (0.0, 0.0))

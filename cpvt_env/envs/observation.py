@@ -26,9 +26,9 @@ class ObsElement:
 
 # the fixed part of the layout (indices 0..8), the same for every option set
 FORCE_ERROR = ObsElement(0, "force_error", 100.0, "N", "measured contact force minus the target force")
-HEAD_DISP = ObsElement(1, "head_disp", 0.05, "m", "head displacement from its static position")
+HEAD_DISP = ObsElement(1, "head_disp", 0.05, "m", "head displacement from its reference (the static start, or the run-in mean: displacement_reference)")
 HEAD_VEL = ObsElement(2, "head_vel", 0.5, "m/s", "head velocity")
-FRAME_DISP = ObsElement(3, "frame_disp", 0.05, "m", "frame (bottom stage) displacement from its static position")
+FRAME_DISP = ObsElement(3, "frame_disp", 0.05, "m", "frame (bottom stage) displacement from the same reference as the head's")
 FRAME_VEL = ObsElement(4, "frame_vel", 0.5, "m/s", "frame velocity")
 ACTUATOR_FORCE = ObsElement(5, "actuator_force", float("nan"), "N", "actuator force after lag (scale: max_force_N)")
 SPEED = ObsElement(6, "speed", 400.0, "km/h", "train speed")
