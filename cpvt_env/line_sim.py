@@ -322,7 +322,9 @@ class LineSimulation:
     ``behind_m`` behind the trailing pantograph to ``ahead_m`` ahead of the leading one are
     simulated (the rest held at its static position), moved on in steps of
     ``WINDOW_STEP_SPANS`` spans; its error against whole sections is measured in
-    docs/validation.md. ``None``: whole sections (exact). ``actuators``:
+    docs/validation.md. ``None``: whole sections (exact). ``window_ends``: the window's cut
+    ends, ``"absorbing"`` (dashpots of each wire's wave impedance: :func:`window_piece`) or
+    ``"clamped"`` (held at the static position, reflecting); only with ``window``. ``actuators``:
     :class:`~cpvt_env.simulation.ActuatorSpec` list on the train's body DOFs (pantograph
     ``i``'s stage ``j`` is DOF ``i * n_stages + j``; ``subsystem`` must be 0 or -1).
 
@@ -365,6 +367,8 @@ class LineSimulation:
         self.window = None if window is None else (float(window[0]), float(window[1]))
         if window_ends not in WINDOW_ENDS:
             raise InputError(f"window_ends must be one of {', '.join(WINDOW_ENDS)}, got {window_ends!r}")
+        if window is None and window_ends != "absorbing":
+            raise InputError("window_ends needs window (whole tension sections end at their anchors)")
         self.window_ends = window_ends
         self._pieces: dict = {}
         panto = build_pantograph(pantograph_cfg)
@@ -1038,7 +1042,8 @@ def simulate_line(line="realistic", pantograph="en50318", speed_kmh: float = 300
                   spacing_m: float = 0.0, window: tuple[float, float] | None = None,
                   window_ends: str = "absorbing", progress: bool = False) -> tuple["LineResult", object]:
     """Generate line ``line`` (config NAME or PATH) with ``seed`` and ``length_m`` and run
-    the pantographs along it: ``(LineResult, Line)``. ``wall_s`` includes every build."""
+    the pantographs along it: ``(LineResult, Line)``. ``wall_s`` includes every build.
+    ``window``, ``window_ends``: the windowed mode (:class:`LineSimulation`)."""
     from .line import generate_line, load_line
     from .simulation import resolve_configs
 

@@ -184,6 +184,8 @@ def test_window_option_checked(configs, nominal2):
     for bad in ("open", None, 1):
         with pytest.raises(InputError, match="window_ends must be one of absorbing, clamped"):
             LineSimulation(nominal2, pan, sim, 300.0, window=(300.0, 300.0), window_ends=bad)
+    with pytest.raises(InputError, match="window_ends needs window"):
+        LineSimulation(nominal2, pan, sim, 300.0, window_ends="clamped")
     for bad in ((100.0, 300.0), (300.0,), "wide", (float("nan"), 300.0)):
         with pytest.raises(InputError, match="window"):
             LineSimulation(nominal2, pan, sim, 300.0, window=bad)
@@ -304,10 +306,15 @@ def _free_wave_energy_left(configs, line, ends, x_pulse, direction, t_end, ell=8
         S.u[w], S.u[th] = f, fp
         S.v[w], S.v[th] = -direction * c * fp, -direction * c * fpp  # u(x - c t) for +1: v = -c u'
     K = sp.csr_matrix(piece.static_stiffness(st.K))
-    M = sp.csr_matrix(st.M)[piece.a:piece.a + piece.n, piece.a:piece.a + piece.n]
+    n = piece.n
+    M = sp.diags([D.MU[0, BW:]], [0], shape=(n, n)).tolil()  # the kernel's own (cut) mass, from its band
+    for d in range(1, D.MU.shape[0]):
+        M.setdiag(D.MU[d, BW:BW + n - d], d)
+        M.setdiag(D.MU[d, BW:BW + n - d], -d)
+    M = sp.csr_matrix(M)
     dt, am, af, gm, bt, cM, cK = D.coef
     Cd = np.zeros(piece.n)
-    Cd[D.dp_dof] = D.dp_c
+    np.add.at(Cd, D.dp_dof, D.dp_c)
     import scipy.sparse.linalg as spla
 
     S.a[:] = spla.spsolve(sp.csc_matrix(M), -(K @ S.u) - cM * (M @ S.v) - cK * (K @ S.v) - Cd * S.v)
