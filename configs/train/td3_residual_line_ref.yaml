@@ -22,7 +22,9 @@
 # where it pushes up by 3-6 N and costs 12 points of the refitted table's sigma cut. From
 # the run-in, the offset is gone on the catenary env (0.02 units) and about 0.25 units on
 # realistic lines (the wire height profile along them). Otherwise td3_residual_line_qs.yaml
-# (same seed, steps and options).
+# (same seed, steps and options). Tried once (seed 1) and not shipped: level on `realistic`
+# (suite 52.4 %), no better on `ideal` (46.8 % at 300 km/h, +13 N): docs/control.md, "Why the
+# policy costs points on the EN 50318 catenary".
 description: TD3 residual over the line-indexed ILC schedule on randomised realistic lines (actuator and position error randomised), two line envs batched, quasi-static force target, displacements from the run-in
 cpvt_env/ActivePantographLine-v0:
   n_timesteps: 120000
