@@ -419,3 +419,34 @@ def test_displacement_means_refuses_unrun_steps():
     with pytest.raises(ValueError, match="needs a run-in of 2 physics steps"):
         gym.make("cpvt_env/ActivePantographLine-v0", **dict(FAST, run_in_m=0.01),
                  displacement_reference="run_in").reset(seed=0)
+
+
+def test_wave_speed_ratio_element():
+    """``wave_speed_ratio=True`` adds, before ``span_length``, the speed over the design
+    contact wire's wave speed sqrt(T / m): 300 km/h on EN 50318 (20 kN, 1.35 kg/m) is
+    83.3 / 121.7 = 0.685; on the Re330-like line (27 kN, 1.07 kg/m) 83.3 / 158.9 = 0.525.
+    A line mix gives each episode its own line's value; the other elements are unchanged."""
+    for env_id, kw, cats in (("cpvt_env/ActivePantograph-v0", {}, {None: (20000.0, 1.35)}),
+                             ("cpvt_env/ActivePantographLine-v0",
+                              dict(FAST, line=["realistic", "ideal"], line_length_m=2000.0),
+                              {"re330_like": (27000.0, 1.07), "en50318": (20000.0, 1.35)})):
+        kw = dict(kw, speed_kmh=300.0, span_length=True, section_progress=True)
+        on = gym.make(env_id, wave_speed_ratio=True, **kw)
+        off = gym.make(env_id, **kw)
+        names = [e.name for e in on.unwrapped.layout.elements]
+        assert names[-2:] == ["wave_speed_ratio", "span_length"]
+        assert len(names) == len(off.unwrapped.layout) + 1
+        seen = set()
+        for seed in range(4):
+            o1, _ = on.reset(seed=seed)
+            o0, _ = off.reset(seed=seed)
+            cat = getattr(on.unwrapped, "catenary_name", None)
+            T, m = cats[cat]
+            assert o1[-2] == pytest.approx(300.0 / 3.6 / math.sqrt(T / m), rel=1e-6)
+            assert np.array_equal(np.delete(o1, -2), o0)
+            seen.add(cat)
+        assert seen == set(cats)
+    with pytest.raises(ValueError, match="wave_speed_ratio"):
+        ActivePantographLineEnv(**dict(FAST, wave_speed_ratio="yes"))
+    with pytest.raises(ValueError, match="wave_speed_ratio"):
+        gym.make("cpvt_env/ActivePantograph-v0", wave_speed_ratio=1)

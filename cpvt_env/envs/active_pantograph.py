@@ -39,6 +39,7 @@ and saturation; all are assumptions):
 | 7, 8 | sin, cos of 2π (position in the span) / span length | - |
 | 9.. | optional (``preview_m``): static elasticity of the catenary at each preview distance ahead, minus its mean along the span | / mean |
 | next | optional (``section_progress=True``): share of the controlled section's physics steps done, 0 at ``reset`` and 1 at its end (the position along the line is known; time-aware policies need it for the truncated horizon) | - |
+| next | optional (``wave_speed_ratio=True``): train speed over the contact wire's design wave speed sqrt(T / m) (the catenary config's tension and mass per length) | - |
 | last | optional (``span_length=True``): length of the span (the catenary's, m), as the line env gives it, so that controllers of the line env run here too | / 60 m |
 
 Bounds are ±``OBS_BOUND`` (100), far outside anything the simulator produces
@@ -118,8 +119,8 @@ in one batched compiled call, ``AutoresetMode.SAME_STEP``.
   and reward are unchanged): ``section_progress``, ``reward_filter_hz``,
   ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``;
   ``pantographs``, ``spacing_m``, ``controlled_pantograph``, ``reset(options=
-  {"speed_kmh"})``, the vector entry point and ``displacement_reference``
-  (2026-12-20; ``"start"`` keeps the earlier observations). The final run-out was shortened
+  {"speed_kmh"})``, the vector entry point, ``displacement_reference`` and
+  ``wave_speed_ratio`` (2026-12-20; their defaults keep the earlier observations). The final run-out was shortened
   from the rest of the line to the filter's settling time: observations,
   rewards and actuator forces are bit-identical to before, ``info["metrics"]``
   within 1e-7 relative (measured 1e-9 to 4e-9).
@@ -187,7 +188,8 @@ class ActivePantographEnv(gym.Env):
                  first_span=None, last_span=None, preview_m=(), section_progress=False, position_error_m=0.0,
                  span_length=False, catenary_perturbation=None, final_metrics=True, vehicle=None,
                  track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), pantographs=1, spacing_m=200.0,
-                 controlled_pantograph="leading", displacement_reference="start", render_mode=None):
+                 controlled_pantograph="leading", displacement_reference="start", wave_speed_ratio=False,
+                 render_mode=None):
         super().__init__()
         # every option through one validation layer (cpvt_env/envs/options.py) before anything is built
         from .options import validate_env_options
@@ -261,8 +263,11 @@ class ActivePantographEnv(gym.Env):
         self.span_length = bool(span_length)
         self.displacement_reference = displacement_reference
         self._disp_ref = (0.0, 0.0)
+        self.wave_speed_ratio = bool(wave_speed_ratio)
+        cw = self.cat_cfg["contact_wire"]
+        self._wave_speed = math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"])  # m/s, the design value
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
-                                        self.span_length)
+                                        self.span_length, self.wave_speed_ratio)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self._run_out_steps = run_out_steps(self.sim_cfg["filter"], self.system.dt)
         v_max = max(speed_kmh) if isinstance(speed_kmh, (tuple, list)) else speed_kmh
@@ -486,6 +491,8 @@ class ActivePantographEnv(gym.Env):
         if self.section_progress:
             o[9 + len(self.preview_m)] = min(1.0, (self.sim.steps_done - self._start_step)
                                              / max(self._end_step - self._start_step, 1))
+        if self.wave_speed_ratio:
+            o[len(o) - 1 - int(self.span_length)] = self.speed_kmh / 3.6 / self._wave_speed
         if self.span_length:
             o[-1] = self._span / sc[-1]
         return o

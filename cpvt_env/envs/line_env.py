@@ -46,6 +46,8 @@ option                        default             meaning
 ``preview_m``                 ``()``              m ahead: static elasticity there minus its span's mean, / mean
 ``section_progress``          ``False``           append the share of the controlled stretch done
 ``span_length``               ``False``           append the length of the span the measured position is in
+``wave_speed_ratio``          ``False``           append the speed over the design contact wire's wave speed
+                                                  sqrt(T / m) (the line config's catenary: the line database)
 ``displacement_reference``    ``"start"``         observed head/frame displacement from the static state at the
                                                   start, or ``"run_in"``: from their mean over the run-in's
                                                   second half (the catenary env's option of the same name)
@@ -229,7 +231,7 @@ class ActivePantographLineEnv(gym.Env):
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
                  pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None,
-                 displacement_reference="start"):
+                 displacement_reference="start", wave_speed_ratio=False):
         super().__init__()
         self.line_cfgs, self.line_weights = line_mix(line, line_weights)
         self.line_index = 0
@@ -322,8 +324,11 @@ class ActivePantographLineEnv(gym.Env):
         self._p1 = build_pantograph(self.pan_cfg).n_dof  # body DOFs per pantograph (its head first)
         self._frame_dof = self._ctrl * self._p1 + self._p1 - 1  # the controlled pantograph's lowest stage
         self._k_roof = float(self.pan_cfg["stages"][-1]["stiffness_N_per_m"])  # N/m, its spring to the roof
+        if not isinstance(wave_speed_ratio, (bool, np.bool_)):
+            raise ValueError(f"wave_speed_ratio must be true or false, got {wave_speed_ratio!r}")
+        self.wave_speed_ratio = bool(wave_speed_ratio)
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
-                                        self.span_length)
+                                        self.span_length, self.wave_speed_ratio)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._run_out = run_out_steps(self.sim_cfg["filter"], dt)
@@ -529,6 +534,9 @@ class ActivePantographLineEnv(gym.Env):
                 o.append((np.interp(x + d, px, pe) - np.interp(x + d, px, pm)) / np.interp(x + d, px, pm))
         if self.section_progress:
             o.append(min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)))
+        if self.wave_speed_ratio:  # the episode line's design contact wire (the line database)
+            cw = self.line_cfg["_catenary"]["contact_wire"]
+            o.append(self.speed_kmh / 3.6 / math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"]))
         if self.span_length:
             o.append(span / sc[-1])
         o = np.array(o)

@@ -40,15 +40,15 @@ FIXED = (FORCE_ERROR, HEAD_DISP, HEAD_VEL, FRAME_DISP, FRAME_VEL, ACTUATOR_FORCE
 
 class ObservationLayout:
     """The layout of one env: the fixed elements, then ``preview_i`` (static elasticity at
-    each preview distance, relative to its span mean), ``section_progress`` and
-    ``span_length`` (the line env's line database) when enabled.
+    each preview distance, relative to its span mean), ``section_progress``,
+    ``wave_speed_ratio`` and ``span_length`` (the line env's line database) when enabled.
 
     Parameters: ``max_force_N`` (the actuator element's scale), ``n_preview``,
-    ``section_progress``, ``span_length``.
+    ``section_progress``, ``span_length``, ``wave_speed_ratio``.
     """
 
     def __init__(self, max_force_N: float, n_preview: int = 0, section_progress: bool = False,
-                 span_length: bool = False):
+                 span_length: bool = False, wave_speed_ratio: bool = False):
         els = [e if e is not ACTUATOR_FORCE else ObsElement(5, e.name, float(max_force_N), e.unit, e.doc)
                for e in FIXED]
         for i in range(n_preview):
@@ -56,6 +56,10 @@ class ObservationLayout:
                                   "static elasticity at the preview distance minus its span mean, / mean"))
         if section_progress:
             els.append(ObsElement(len(els), "section_progress", 1.0, "-", "share of the controlled section done"))
+        if wave_speed_ratio:
+            els.append(ObsElement(len(els), "wave_speed_ratio", 1.0, "-",
+                                  "train speed over the design wave speed sqrt(T / m) of the contact wire (line "
+                                  "database: its tension and type)"))
         if span_length:
             els.append(ObsElement(len(els), "span_length", SPAN_SCALE_M, "m",
                                   "length of the span the measured position is in (line database: the surveyed mast spacing)"))
