@@ -20,6 +20,8 @@
 #   (0.53 on the Re330-like catenary at 300 km/h, 0.69 on EN 50318), so that the policy can
 #   tell the catenaries apart from the line database; their mean elasticities are alike
 #   (0.36 and 0.37 mm/N), their non-uniformity is not (14 and 41 %).
+# Tried once (seed 1) and not shipped: `ideal` 56.7 % at 300 km/h, but on `realistic` 44.3 %
+# with a mean shift of -5.9 N at 300 km/h (docs/control.md, "Why the policy costs points").
 # Hyperparameters: the shipped catenary-env residual's (td3_residual_activepantograph.yaml).
 description: TD3 residual over the line-indexed ILC schedules on a mix of randomised realistic lines and EN 50318 lines (actuator and position error randomised), two line envs batched, quasi-static force target, displacements from the run-in, wave-speed ratio
 cpvt_env/ActivePantographLine-v0:
