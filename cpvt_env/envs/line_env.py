@@ -439,6 +439,8 @@ class ActivePantographLineEnv(gym.Env):
             self._preview = self._preview_table((self.line_index, self.line_seed), self.line)
         self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
+        cw = self.line_cfg["_catenary"]["contact_wire"]  # the episode line's design contact wire (line database)
+        self._ws_ratio = self.speed_kmh / 3.6 / math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"])
         if self.displacement_reference == "run_in" and self.sim.steps_done < 2:
             raise ValueError(f"displacement_reference='run_in' needs a run-in of 2 physics steps or more; "
                              f"run_in_m = {self.run_in_m:g} m gives {self.sim.steps_done} at {self.speed_kmh:g} km/h")
@@ -534,9 +536,8 @@ class ActivePantographLineEnv(gym.Env):
                 o.append((np.interp(x + d, px, pe) - np.interp(x + d, px, pm)) / np.interp(x + d, px, pm))
         if self.section_progress:
             o.append(min(1.0, (self.sim.steps_done - self._start_step) / max(self._end_step - self._start_step, 1)))
-        if self.wave_speed_ratio:  # the episode line's design contact wire (the line database)
-            cw = self.line_cfg["_catenary"]["contact_wire"]
-            o.append(self.speed_kmh / 3.6 / math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"]))
+        if self.wave_speed_ratio:
+            o.append(self._ws_ratio)
         if self.span_length:
             o.append(span / sc[-1])
         o = np.array(o)
