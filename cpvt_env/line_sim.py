@@ -94,6 +94,11 @@ class Piece:
 WINDOW_ENDS = ("absorbing", "clamped")
 
 
+def _check_window_ends(ends) -> None:
+    if ends not in WINDOW_ENDS:
+        raise InputError(f"window_ends must be one of {', '.join(WINDOW_ENDS)}, got {ends!r}")
+
+
 def _cut_elements(st, a: int, b: int, nA: int, nB: int) -> list:
     """The wire elements a cut to nodes ``nA .. nB`` (DOFs ``a .. b-1``) severs: for each,
     ``(wire, element DOF map (4,), element length m, inside positions in the map (2,))``."""
@@ -169,8 +174,7 @@ def window_piece(sysk: "SectionSystem", k: int, i0: int, i1: int, ends: str = "a
 
     from .system import LOCAL_PATCH_MARGIN, _ldl, _upper_diagonals, band_block
 
-    if ends not in WINDOW_ENDS:
-        raise InputError(f"window ends must be one of {', '.join(WINDOW_ENDS)}, got {ends!r}")
+    _check_window_ends(ends)
     st, D = sysk.structure, sysk.data
     n_s, n_node = st.n_dof, st.n_node
     sup = st.support_nodes
@@ -365,8 +369,7 @@ class LineSimulation:
             if not self.streaming:
                 raise InputError("window needs streaming (the windowed mode moves the simulated spans)")
         self.window = None if window is None else (float(window[0]), float(window[1]))
-        if window_ends not in WINDOW_ENDS:
-            raise InputError(f"window_ends must be one of {', '.join(WINDOW_ENDS)}, got {window_ends!r}")
+        _check_window_ends(window_ends)
         if window is None and window_ends != "absorbing":
             raise InputError("window_ends needs window (whole tension sections end at their anchors)")
         self.window_ends = window_ends
@@ -786,17 +789,15 @@ class LineSimulation:
                             float(vp[frame]), float(self.x0 + self.speed_ms * self.t + self.offsets[i]))
 
     def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
-        """Mean head and frame displacement (m) of ``pantograph`` from the start, over the steps
-        history rows ``start .. steps_done - 1`` (the steps run; row ``steps_done`` is not
-        written yet), as :meth:`measurements` reads them."""
+        """Mean head and frame displacement (m) of ``pantograph`` from the start, over the
+        history rows ``start .. steps_done - 1`` (:func:`~cpvt_env.simulation.displacement_means`)."""
+        from .simulation import displacement_means
+
         if not -self.n_p <= pantograph < self.n_p:
             raise InputError(f"pantograph must be in 0..{self.n_p - 1}, got {pantograph!r}")
-        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < self.steps_done:
-            raise InputError(f"start must be a step in 0..{self.steps_done - 1} (the steps run), got {start!r}")
         i = pantograph % self.n_p
-        head, frame = i * self.p1, i * self.p1 + self.p1 - 1
-        y = self.hist.y[start:self.steps_done]
-        return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
+        return displacement_means(self.hist.y, self._static_up, i * self.p1, i * self.p1 + self.p1 - 1, start,
+                                  self.steps_done)
 
     def advance(self, n_steps: int) -> int:
         """Integrate ``n_steps`` more physics steps (fewer at the end of the line); returns the

@@ -397,6 +397,17 @@ def run_failure(status: int, t: float, step: int, x: float) -> SimulationError:
     return SimulationError(f"a contact left the structure {where}")
 
 
+def displacement_means(y: np.ndarray, static_up: np.ndarray, head: int, frame: int, start: int,
+                       steps_done: int) -> tuple[float, float]:
+    """Mean displacement (m) of body DOFs ``head`` and ``frame`` from ``static_up`` over the
+    history rows ``start .. steps_done - 1`` of ``y`` (the steps run; row ``steps_done`` is
+    not written yet), as the simulations' ``measurements`` read them."""
+    if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < steps_done:
+        raise InputError(f"start must be a step in 0..{steps_done - 1} (the steps run), got {start!r}")
+    y = y[start:steps_done]
+    return float(y[:, head].mean() - static_up[head]), float(y[:, frame].mean() - static_up[frame])
+
+
 def _no_links() -> Links:
     z = np.zeros(0, np.int64)
     return Links(src=z, dst=z.copy(), src_dof=np.zeros((0, 2), np.int64), src_w=np.zeros((0, 2)),
@@ -571,14 +582,10 @@ class Simulation(Stepper):
 
     def displacement_means(self, pantograph: int = 0, start: int = 0) -> tuple[float, float]:
         """Mean head and frame displacement (m) of ``pantograph`` from the static start, over the
-        history rows ``start .. steps_done - 1`` (the steps run; row ``steps_done`` is not
-        written yet), as :meth:`measurements` reads them."""
-        if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or not 0 <= start < self.steps_done:
-            raise InputError(f"start must be a step in 0..{self.steps_done - 1} (the steps run), got {start!r}")
+        history rows ``start .. steps_done - 1`` (:func:`displacement_means`)."""
         sysm = self.system
-        head, frame = sysm.stage_dof(pantograph, 0), sysm.stage_dof(pantograph, -1)
-        y = self.hists[-1].y[start:self.steps_done]
-        return float(y[:, head].mean() - self._static_up[head]), float(y[:, frame].mean() - self._static_up[frame])
+        return displacement_means(self.hists[-1].y, self._static_up, sysm.stage_dof(pantograph, 0),
+                                  sysm.stage_dof(pantograph, -1), start, self.steps_done)
 
     def run(self, progress: bool = False) -> "Result":
         """Integrate to the end of the line and analyse."""

@@ -299,12 +299,9 @@ class ActivePantographLineEnv(gym.Env):
         if not isinstance(section_progress, (bool, np.bool_)):
             raise ValueError(f"section_progress must be true or false, got {section_progress!r}")
         self.section_progress = bool(section_progress)
-        from .options import EnvOptionError, check_displacement_reference
+        from .options import check_displacement_reference
 
-        try:
-            self.displacement_reference = check_displacement_reference(displacement_reference)
-        except EnvOptionError as exc:
-            raise ValueError(str(exc)) from None
+        self.displacement_reference = check_displacement_reference(displacement_reference)  # a ValueError
         self._disp_ref = (0.0, 0.0)
         if not isinstance(span_length, (bool, np.bool_)):
             raise ValueError(f"span_length must be true or false, got {span_length!r}")
