@@ -361,3 +361,19 @@ def test_absorbing_window_ends_let_a_wave_leave(configs, nominal2, direction):
             for ends in ("absorbing", "clamped")}
     assert left["clamped"] > 0.8, left
     assert left["absorbing"] < 0.5 * left["clamped"], left
+
+
+def test_line_mesh_converged_at_the_default_element_length(configs):
+    """Mesh convergence on a stitched line with tolerances and an overlap (``realistic``
+    seed 0, 1.6 km, 300 km/h, whole sections): the default 0.5 m elements against 0.25 m
+    give sigma, max and min within 1 % (measured: -0.09, -0.27, -0.83 %). 1 m elements,
+    within the EN 50318 study's 1 % on sigma, move the minimum by -2.4 % here
+    (docs/validation.md, "Mesh convergence on lines"), so 0.5 m stays the default."""
+    pan, sim = configs
+    line = generate_line(load_line("realistic"), seed=0, length_m=1600.0)
+    assert line.overlaps  # the check covers an overlap passage
+    res = {el: LineSimulation(line, pan, dict(sim, element_length_m=el), 300.0).run().pantographs[0]["metrics"]
+           for el in (0.25, sim["element_length_m"])}
+    fine, default = res[0.25], res[sim["element_length_m"]]
+    for k in ("std_N", "max_N", "min_N"):
+        assert abs(default[k] / fine[k] - 1) < 0.01, k
