@@ -13,9 +13,11 @@ from .sb3 import SB3Controller
 
 # the shipped controller in the safe form (agents/safe_model.py): weights, settings and statistics, no pickle
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
-# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedule,
-# batched line envs, quasi-static force target
+# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedules,
+# batched line envs, a 3 : 1 mix of realistic and EN 50318 lines, quasi-static force target
 PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "model.policy.pt"
+# the line controller shipped before it (agents/pretrained_line_v2/README.md): realistic lines only; for comparison
+PRETRAINED_LINE_V2 = Path(__file__).resolve().parent / "pretrained_line_v2" / "model.policy.pt"
 # the earlier line controller (agents/pretrained_line_v1/README.md): one env, a fixed 120 N target; for comparison
 PRETRAINED_LINE_V1 = Path(__file__).resolve().parent / "pretrained_line_v1" / "model.policy.pt"
 
@@ -55,8 +57,9 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         if not path.is_file():
             raise FileNotFoundError(f"pretrained schedule missing: {path}")
         return FeedforwardSchedule.load(path)
-    if name in ("pretrained-line", "pretrained-line-v1"):
-        path = PRETRAINED_LINE if name == "pretrained-line" else PRETRAINED_LINE_V1
+    if name in ("pretrained-line", "pretrained-line-v2", "pretrained-line-v1"):
+        path = {"pretrained-line": PRETRAINED_LINE, "pretrained-line-v2": PRETRAINED_LINE_V2,
+                "pretrained-line-v1": PRETRAINED_LINE_V1}[name]
         if not path.is_file():
             raise FileNotFoundError(f"pretrained line model missing: {path} "
                                     f"({path.parent.relative_to(path.parents[2])}/README.md says how to rebuild it)")
@@ -73,7 +76,7 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
-                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v1, "
+                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v2, pretrained-line-v1, "
                      "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 

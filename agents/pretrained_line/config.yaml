@@ -1,11 +1,17 @@
-config: td3_residual_line_qs
-description: TD3 residual over the line-indexed ILC schedule on randomised realistic
-  lines (actuator and position error randomised), two line envs batched, quasi-static
-  force target
+config: td3_residual_line_mix_ws3
+description: TD3 residual over the line-indexed ILC schedules on a 3 to 1 mix of randomised
+  realistic lines and EN 50318 lines (actuator and position error randomised), two
+  line envs batched, quasi-static force target, displacements from the run-in, wave-speed
+  ratio
 algo: td3
 env_id: cpvt_env/ActivePantographLine-v0
 env_kwargs:
-  line: realistic
+  line:
+  - realistic
+  - ideal
+  line_weights:
+  - 3
+  - 1
   line_length_m: 2000.0
   episode_m: 1000.0
   run_in_m: 200.0
@@ -20,6 +26,8 @@ env_kwargs:
   - 6.0
   section_progress: true
   span_length: true
+  displacement_reference: run_in
+  wave_speed_ratio: true
   position_error_m: 0.1
   odometry_error_pct: 0.1
   balise_spacing_m: 500.0
@@ -36,7 +44,7 @@ env_kwargs:
 n_envs: 2
 vec_env: batched
 normalize_obs: true
-n_timesteps: 120000
+n_timesteps: 180000
 policy: MlpPolicy
 hyperparams:
   learning_rate: 0.0003
