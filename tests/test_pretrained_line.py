@@ -61,8 +61,8 @@ def test_on_a_catenary_env_its_schedule_is_refitted_there():
 
 def test_the_mix_model_uses_each_catenarys_tables():
     """The shipped model carries one schedule per catenary of its mix: on a realistic line it plays
-    the Re330-like member as shipped, on the EN 50318 catenary env it refits the EN 50318 member
-    there, and beats passive on both."""
+    the Re330-like member as shipped; on the EN 50318 catenary env it refits its tables there
+    (LineScheduleSet.refit: the member of that env's catenary) and beats passive."""
     from cpvt_agents.line_schedule import LineScheduleSet
     from cpvt_train.benchmark import controller_options
 
@@ -72,7 +72,8 @@ def test_the_mix_model_uses_each_catenarys_tables():
     line_env = gym.make(LINE, **dict(controller_options(ctrl, LINE), line="realistic", episode_m=100.0,
                                      line_length_m=2000.0, run_in_m=50.0))
     ctrl.fit(line_env)
-    assert ctrl.schedule is not shipped and not isinstance(ctrl.schedule, LineScheduleSet)
+    assert sorted(shipped.catenaries) == ["en50318", "re330_like"]
+    assert ctrl.schedule is shipped.member("re330_like")
     env = gym.make("cpvt_env/ActivePantograph-v0", speed_kmh=300.0,
                    **controller_options(ctrl, "cpvt_env/ActivePantograph-v0"))
     ctrl.fit(env, seed=1000)

@@ -158,7 +158,8 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
         raise InputError(("line: cpvt evaluate runs the catenary envs" if given else
                           f"{controller_name}: trained on generated lines (its env options carry line=); cpvt "
                           "evaluate runs the catenary envs") + "; score a controller on generated lines with "
-                         "cpvt benchmark --suite realistic (test lines, one row per line)")
+                         "cpvt benchmark --suite realistic (test lines, one row per line; --suite ideal for the EN 50318 "
+                         "catenary)")
     settings = {"env": env_id, "controller": controller_name, "model": _model_fingerprint(controller_name),
                 "version": cpvt_env.__version__, "seed": seed, "episodes": episodes, "env_kwargs": kw}
     grid = [(float(s), c) for s in speeds for c in classes]

@@ -1,7 +1,7 @@
 # rl-zoo3 config: td3_residual_line_mix_ws.yaml (TD3 residual over the line-indexed ILC
 # schedules, line mix with the wave-speed input and the run-in displacement reference) with
 # 3 of 4 episodes on `realistic` instead of 2 of 3, and 180 000 steps instead of 150 000, so
-# that the realistic lines get about 135 000 steps (the shipped pretrained-line had 120 000,
+# that the realistic lines get about 135 000 steps (pretrained-line-v2, shipped before, had 120 000,
 # the 2 : 1 mix about 100 000) and the EN 50318 lines about 45 000 (2 : 1 mix: about 50 000).
 # assumption: the 2 : 1 mix met `ideal` and shifted the realistic mean by -5.9 N at 300 km/h;
 # this share and length test whether more realistic steps keep both (docs/control.md).
