@@ -25,7 +25,7 @@ demo: $(STAMP)
 	$(PY) -m cpvt_train.report --out runs/demo --model runs/demo/train/model.zip --speeds 250,300
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2   # pytest-xdist (the test extra): two workers, this box's two cores
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_step.py
