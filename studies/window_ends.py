@@ -13,11 +13,11 @@ Writes window_ends.json and prints a Markdown table (docs/validation.md carries 
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
-from cpvt_env.io import write_json
+from line_study import main as study_main
+from line_study import pct_error, timed_row, worst_overlap
+
 from cpvt_env.line_sim import simulate_line
 
 MODES = (("exact", None, "absorbing"),
@@ -34,11 +34,7 @@ def run(line: str, seed: int, length_km: float, speed: float) -> list[dict]:
         res, _ = simulate_line(line, speed_kmh=speed, seed=seed, length_m=1000.0 * length_km, window=window,
                                window_ends=ends)
         wall = time.perf_counter() - t0
-        d = res.to_dict()
-        rows.append({"window": name, "ends": ends if window else None, "wall_s": wall, "build_s": d["build_s"],
-                     "simulated_s": d["simulated_s"], "n_dof_max": d["info"].get("n_dof_max"),
-                     "metrics": d["pantographs"][0]["metrics"],
-                     "overlaps": [(o["pantographs"][0]["max_N"], o["pantographs"][0]["min_N"]) for o in d["overlaps"]]})
+        rows.append({"window": name, "ends": ends if window else None, **timed_row(res, wall)})
         print(f"{name} {ends if window else ''}: {wall:.2f} s", flush=True)
     return rows
 
@@ -55,38 +51,11 @@ def table(rows: list[dict]) -> str:
             out.append(f"| exact {head}| {m['mean_N']:.2f} N | {m['std_N']:.2f} N | {m['max_N']:.1f} N "
                        f"| {m['min_N']:.1f} N | — | {r['n_dof_max']} |")
             continue
-
-        def err(k):
-            return f"{100 * (m[k] / ref['metrics'][k] - 1):+.2f} %"
-
-        def worst(i):
-            errs = [100 * (a[i] / b[i] - 1) for a, b in zip(r["overlaps"], ref["overlaps"])]
-            return f"{max(errs, key=abs):+.1f} %" if errs else "—"
-
-        out.append(f"| `--window {r['window']}` {r['ends']} {head}| {err('mean_N')} | {err('std_N')} "
-                   f"| {err('max_N')} | {err('min_N')} | {worst(0)} / {worst(1)} | {r['n_dof_max']} |")
+        out.append(f"| `--window {r['window']}` {r['ends']} {head}| {pct_error(r, ref, 'mean_N')} "
+                   f"| {pct_error(r, ref, 'std_N')} | {pct_error(r, ref, 'max_N')} | {pct_error(r, ref, 'min_N')} "
+                   f"| {worst_overlap(r, ref, 0, 1)} / {worst_overlap(r, ref, 1, 1)} | {r['n_dof_max']} |")
     return "\n".join(out)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--line", default="re330_nominal")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--length-km", type=float, default=5.0)
-    ap.add_argument("--speed", type=float, default=300.0)
-    ap.add_argument("--out", default="runs/window_ends")
-    ap.add_argument("--overwrite", action="store_true", help="replace an earlier window_ends.json in --out")
-    args = ap.parse_args()
-    out = Path(args.out)
-    if (out / "window_ends.json").exists() and not args.overwrite:
-        raise SystemExit(f"{out / 'window_ends.json'} exists: give another --out, or --overwrite")
-    rows = run(args.line, args.seed, args.length_km, args.speed)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "window_ends.json", {"line": args.line, "seed": args.seed, "length_km": args.length_km,
-                                          "speed_kmh": args.speed, "rows": rows})
-    print(f"\n{args.line}, seed {args.seed}, {args.length_km:g} km, {args.speed:g} km/h\n")
-    print(table(rows))
-
-
 if __name__ == "__main__":
-    main()
+    study_main(__doc__, "window_ends", "re330_nominal", 1, run, table)
