@@ -52,12 +52,17 @@ def get_system(catenary_cfg: dict, pantograph_cfg: dict, sim_cfg: dict, pantogra
     return sysm
 
 
+def contact_wire_wave_speed(catenary_cfg: dict) -> float:
+    """The design wave speed sqrt(T / m) of ``catenary_cfg``'s contact wire, m/s."""
+    cw = catenary_cfg["contact_wire"]
+    return math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"])
+
+
 def check_speed(catenary_cfg: dict, speed_kmh: float, warn: bool = True) -> None:
     """Refuse a speed at or above the contact-wire wave speed; warn above 70 % of it."""
     if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh)) or speed_kmh <= 0:
         raise InputError(f"speed must be a positive number of km/h, got {speed_kmh!r}")
-    cw = catenary_cfg["contact_wire"]
-    c_kmh = math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"]) * 3.6
+    c_kmh = contact_wire_wave_speed(catenary_cfg) * 3.6
     src = catenary_cfg.get("_source", "catenary config")
     if speed_kmh >= c_kmh:
         raise InputError(

@@ -135,7 +135,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import InputError, SimulationError
-from ..simulation import ActuatorSpec, Simulation, check_train_fits, default_section, get_system, resolve_configs
+from ..simulation import (ActuatorSpec, Simulation, check_train_fits, contact_wire_wave_speed, default_section,
+                          get_system, resolve_configs)
 from .observation import FORCE_ERROR, ObservationLayout
 
 RESET_OPTIONS = frozenset({"speed_kmh", "track_class", "track_seed"})  # keys reset(options=...) takes
@@ -264,8 +265,7 @@ class ActivePantographEnv(gym.Env):
         self.displacement_reference = displacement_reference
         self._disp_ref = (0.0, 0.0)
         self.wave_speed_ratio = bool(wave_speed_ratio)
-        cw = self.cat_cfg["contact_wire"]
-        self._wave_speed = math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"])  # m/s, the design value
+        self._wave_speed = contact_wire_wave_speed(self.cat_cfg)  # m/s, the design value
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
                                         self.span_length, self.wave_speed_ratio)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)

@@ -147,7 +147,7 @@ from ..errors import CpvtError, SimulationError
 from ..line import generate_line, load_line, validate_line
 from ..line_sim import LineSimulation
 from ..pantograph import build_pantograph
-from ..simulation import ActuatorSpec, resolve_configs
+from ..simulation import ActuatorSpec, contact_wire_wave_speed, resolve_configs
 from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
 from .observation import ObservationLayout
 
@@ -436,8 +436,8 @@ class ActivePantographLineEnv(gym.Env):
             self._preview = self._preview_table((self.line_index, self.line_seed), self.line)
         self._odometry_start(self._x_start)
         self._start_step = self.sim.steps_done
-        cw = self.line_cfg["_catenary"]["contact_wire"]  # the episode line's design contact wire (line database)
-        self._ws_ratio = self.speed_kmh / 3.6 / math.sqrt(cw["tension_N"] / cw["mass_per_length_kg_per_m"])
+        # the episode line's design contact wire (line database)
+        self._ws_ratio = self.speed_kmh / 3.6 / contact_wire_wave_speed(self.line_cfg["_catenary"])
         if self.displacement_reference == "run_in" and self.sim.steps_done < 2:
             raise ValueError(f"displacement_reference='run_in' needs a run-in of 2 physics steps or more; "
                              f"run_in_m = {self.run_in_m:g} m gives {self.sim.steps_done} at {self.speed_kmh:g} km/h")
