@@ -17,7 +17,7 @@ import numpy as np
 from cpvt_env.envs.observation import SPEED, decode
 
 from .base import Controller
-from .line_feedforward import SPAN_ELEMENT, LineFeedforwardController
+from .line_feedforward import SPAN_ELEMENT, AdaptiveLineFeedforward, LineFeedforwardController
 
 
 class LineFeedforwardSchedule(Controller):
@@ -153,6 +153,56 @@ class LineFeedforwardSchedule(Controller):
     @classmethod
     def load(cls, path) -> "LineFeedforwardSchedule":
         return _load_npz(path, "line", lambda d: cls._from_arrays(d, path))
+
+
+class AdaptiveLineSchedule(Controller):
+    """A :class:`LineFeedforwardSchedule` that keeps learning on-line, as ``feedforward-adaptive``
+    does: at an episode's first step, the schedule's tables at the episode's speed (linear between
+    the grid's tables, as its command is) start an :class:`AdaptiveLineFeedforward`, which then
+    takes an ILC step of ``online_gain`` on each span run. ``reset()`` (a new episode) goes back to
+    the schedule's tables. As a residual base (``SB3Controller(online_gain=...)``) the table keeps
+    learning what the policy's correction leaves periodic. Deterministic."""
+
+    name = "feedforward-line-schedule-adaptive"
+
+    def __init__(self, schedule: LineFeedforwardSchedule, online_gain: float = 0.1):
+        if not isinstance(schedule, LineFeedforwardSchedule):
+            raise ValueError("an adaptive line schedule needs a LineFeedforwardSchedule")
+        self.schedule = schedule
+        self.online_gain = float(online_gain)
+        AdaptiveLineFeedforward(online_gain=self.online_gain)  # checks the gain (a one-line ValueError)
+        self.max_force, self.lead_s, self.span_index = schedule.max_force, schedule.lead_s, schedule.span_index
+        self._ff = None
+
+    def _start(self, speed_kmh: float) -> AdaptiveLineFeedforward:
+        j, w = self.schedule._bracket(speed_kmh)
+        c0 = self.schedule.controllers[j]
+        tables, seen = c0.tables.copy(), c0.seen.copy()
+        if w > 0.0:
+            c1 = self.schedule.controllers[j + 1]
+            tables, seen = (1.0 - w) * tables + w * c1.tables, seen | c1.seen
+        ff = AdaptiveLineFeedforward(online_gain=self.online_gain, bins=c0.bins, classes_m=c0.classes_m,
+                                     class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force,
+                                     lead_s=c0.lead_s)
+        ff.class_centres_m, ff._centres = c0.class_centres_m.copy(), c0.class_centres_m.tolist()
+        ff.span_index, ff._span_scale = c0.span_index, c0._span_scale
+        ff.set_tables(tables, seen)
+        return ff
+
+    def reset(self) -> None:
+        self._ff = None
+
+    def predict(self, obs):
+        if self._ff is None:
+            self._ff = self._start(decode(obs, SPEED))
+        return self._ff.predict(obs)
+
+    def fit(self, env, seed: int = 0):
+        self.schedule.fit(env, seed)
+        return self
+
+    def env_options(self) -> dict:
+        return {"span_length": True}
 
 
 class LineScheduleSet:

@@ -41,14 +41,20 @@ class SB3Controller(Controller):
     ``checkpoints/`` and ``eval/`` models, in the run directory above) has a
     ``residual`` section, the feedforward schedule beside it
     (``feedforward_schedule.npz``) is added to the policy's scaled correction, as
-    in training."""
+    in training.
+
+    ``online_gain`` (line schedules only; default none): the schedule keeps learning on-line
+    under the policy, span by span, as ``feedforward-adaptive`` does
+    (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`); the policy is unchanged."""
 
     name = "sb3"
 
-    def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None):
+    def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None,
+                 online_gain: float | None = None):
         from .safe_model import has_safe_form, load_policy, stem_of
 
         self.path = Path(path)
+        self.online_gain = online_gain
         self._zoo = Path(zoo_params) if zoo_params is not None else None
         stem = stem_of(self.path)
         if has_safe_form(self.path):
@@ -180,8 +186,20 @@ class SB3Controller(Controller):
                 sched = base
             sched.fit(env)
             sched._env_max = sched.max_force  # the residual arithmetic works in its units
+            if self.online_gain is not None:
+                from .line_schedule import AdaptiveLineSchedule
+
+                sched = AdaptiveLineSchedule(sched, self.online_gain)
             self.schedule = sched
+        elif self.online_gain is not None:
+            raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
         return self
+
+    def reset(self) -> None:
+        """A new episode: an adaptive schedule goes back to its fitted tables."""
+        reset = getattr(self.schedule, "reset", None)  # a schedule set (before fit) holds no episode state
+        if reset is not None:
+            reset()
 
 
 class _Stats:
