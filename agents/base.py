@@ -25,6 +25,11 @@ class Controller:
         """Env keyword arguments this controller needs (its observation layout); none by default."""
         return {}
 
+    def for_env(self, env_id: str, env_kwargs: dict | None = None) -> "Controller":
+        """The controller to run on the env ``gym.make(env_id, **env_kwargs)`` would build: itself;
+        a scheduled controller (:mod:`cpvt_agents.scheduled`) gives its expert for that env."""
+        return self
+
 
 class PassiveController(Controller):
     """Zero actuator force."""

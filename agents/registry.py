@@ -13,24 +13,43 @@ from .sb3 import SB3Controller
 
 # the shipped controller in the safe form (agents/safe_model.py): weights, settings and statistics, no pickle
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "model.policy.pt"
-# the controller trained on generated lines (agents/pretrained_line/README.md): TD3 residual over the line schedules,
+# the shipped line controller (agents/pretrained_line/README.md): scheduled by catenary design, the expert of the
+# Re330-like catenary (v2) or of the EN 50318 one (v3) by the catenary's elasticity non-uniformity (agents/scheduled.py)
+PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "scheduled.json"
+# the line model shipped before it (agents/pretrained_line_v3/README.md): TD3 residual over the line schedules,
 # batched line envs, a 3 : 1 mix of realistic and EN 50318 lines, quasi-static force target
-PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "model.policy.pt"
-# the line controller shipped before it (agents/pretrained_line_v2/README.md): realistic lines only; for comparison
+PRETRAINED_LINE_V3 = Path(__file__).resolve().parent / "pretrained_line_v3" / "model.policy.pt"
+# the one before (agents/pretrained_line_v2/README.md): realistic lines only; the Re330-like expert of pretrained-line
 PRETRAINED_LINE_V2 = Path(__file__).resolve().parent / "pretrained_line_v2" / "model.policy.pt"
 # the earlier line controller (agents/pretrained_line_v1/README.md): one env, a fixed 120 N target; for comparison
 PRETRAINED_LINE_V1 = Path(__file__).resolve().parent / "pretrained_line_v1" / "model.policy.pt"
 
 
-def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = None):
+def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = None,
+                    env_kwargs: dict | None = None):
     """A controller by name, or the trained model at a path (``.zip``, ``.policy.pt`` or the
-    stem): its safe form is loaded; an SB3 zip or pickle only with ``trust_pickle=True``.
+    stem; a folder with a ``scheduled.json``): its safe form is loaded; an SB3 zip or pickle only
+    with ``trust_pickle=True``.
+
+    With ``env_kwargs`` (the options the env will be built with, besides the controller's own)
+    a scheduled controller (``pretrained-line``; :mod:`cpvt_agents.scheduled`) gives its expert
+    for that env (``for_env``), whose ``env_options()`` then build it; other controllers are
+    returned as they are.
 
     ``env_id`` picks the variant a name means on that env: on the line env
     (``cpvt_env/ActivePantographLine-v0``) ``feedforward`` is the ILC table indexed by the line
     database (:class:`~cpvt_agents.line_feedforward.LineFeedforwardController`), fitted on
     training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span; ``pid``
     takes the gains searched on training lines (Kp 0.2, Kd 0.025 s)."""
+    ctrl = _by_name(name, trust_pickle, env_id)
+    if env_kwargs is None:
+        return ctrl
+    if env_id is None:
+        raise ValueError("make_controller: env_kwargs needs the env_id they are for")
+    return ctrl.for_env(env_id, env_kwargs)
+
+
+def _by_name(name: str, trust_pickle: bool, env_id: str | None):
     if name == "passive":
         return PassiveController()
     on_line = env_id == LINE_ENV_ID
@@ -57,8 +76,14 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         if not path.is_file():
             raise FileNotFoundError(f"pretrained schedule missing: {path}")
         return FeedforwardSchedule.load(path)
-    if name in ("pretrained-line", "pretrained-line-v2", "pretrained-line-v1"):
-        path = {"pretrained-line": PRETRAINED_LINE, "pretrained-line-v2": PRETRAINED_LINE_V2,
+    if name == "pretrained-line":
+        from .scheduled import ScheduledController
+
+        if not PRETRAINED_LINE.is_file():
+            raise FileNotFoundError(f"pretrained line controller missing: {PRETRAINED_LINE}")
+        return ScheduledController(PRETRAINED_LINE, label=name)
+    if name in ("pretrained-line-v3", "pretrained-line-v2", "pretrained-line-v1"):
+        path = {"pretrained-line-v3": PRETRAINED_LINE_V3, "pretrained-line-v2": PRETRAINED_LINE_V2,
                 "pretrained-line-v1": PRETRAINED_LINE_V1}[name]
         if not path.is_file():
             raise FileNotFoundError(f"pretrained line model missing: {path} "
@@ -69,6 +94,10 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
                                     "(agents/pretrained/README.md says how to rebuild it)")
         return SB3Controller(PRETRAINED)  # never a pickle
+    if Path(name).is_dir() and (Path(name) / "scheduled.json").is_file():
+        from .scheduled import ScheduledController
+
+        return ScheduledController(Path(name) / "scheduled.json")
     if Path(name).is_dir():
         model, zoo = resolve_model_dir(Path(name))
         return SB3Controller(model, trust_pickle=trust_pickle, zoo_params=zoo)
@@ -76,8 +105,9 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
-                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v2, pretrained-line-v1, "
-                     "pretrained-schedule, or a model path: STEM.zip with STEM.policy.pt and STEM.json beside it)")
+                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v3, pretrained-line-v2, "
+                     "pretrained-line-v1, pretrained-schedule, a folder with a scheduled.json, or a model path: "
+                     "STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 
 def _zoo_params(model: Path) -> Path | None:

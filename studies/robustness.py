@@ -40,7 +40,7 @@ def main() -> None:
         warnings.simplefilter("ignore")
         ctrls = {}
         for name in args.controllers.split(","):
-            c = make_controller(name)
+            c = make_controller(name, env_id=ENV, env_kwargs={})  # a scheduled one: its expert for this env
             kw = c.env_options()  # the observation layout it was trained on
             ctrls[name] = (c.fit(gym.make(ENV, speed_kmh=args.speed, **kw), seed=1000), kw)
         print(f"{args.speed:g} km/h, {args.episodes} episodes per case (seeds 0..{args.episodes - 1})\n")

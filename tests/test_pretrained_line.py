@@ -1,4 +1,4 @@
-"""The shipped line controller (agents/pretrained_line): safe files, small, and working on test lines."""
+"""The shipped line controllers (agents/pretrained_line*): safe files, small, and working on test lines."""
 
 import gymnasium as gym
 import numpy as np
@@ -7,13 +7,13 @@ import pytest
 import cpvt_env  # noqa: F401  (registers the ids)
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.evaluate_episode import run_episode
-from cpvt_agents.registry import PRETRAINED_LINE, PRETRAINED_LINE_V1, PRETRAINED_LINE_V2
+from cpvt_agents.registry import PRETRAINED_LINE, PRETRAINED_LINE_V1, PRETRAINED_LINE_V2, PRETRAINED_LINE_V3
 
 LINE = "cpvt_env/ActivePantographLine-v0"
 pytestmark = pytest.mark.skipif(not PRETRAINED_LINE.is_file(), reason="no shipped line controller")
 
 
-@pytest.mark.parametrize("model", [PRETRAINED_LINE, PRETRAINED_LINE_V2, PRETRAINED_LINE_V1])
+@pytest.mark.parametrize("model", [PRETRAINED_LINE_V3, PRETRAINED_LINE_V2, PRETRAINED_LINE_V1])
 def test_shipped_files_are_data_and_small(model):
     files = sorted(p.name for p in model.parent.iterdir())
     assert not [f for f in files if f.endswith((".pkl", ".zip"))]  # no pickle
@@ -24,7 +24,7 @@ def test_shipped_files_are_data_and_small(model):
 def test_runs_on_a_test_line_and_beats_passive():
     from cpvt_train.benchmark import controller_options
 
-    ctrl = make_controller("pretrained-line", env_id=LINE)
+    ctrl = make_controller("pretrained-line-v3", env_id=LINE)
     opts = ctrl.env_options()
     assert opts.get("span_length") is True and "actuator_ranges" not in opts and "odometry_error_pct" not in opts
     assert opts["line"] == ["realistic", "ideal"] and opts["wave_speed_ratio"] is True  # trained on the mix
@@ -60,13 +60,13 @@ def test_on_a_catenary_env_its_schedule_is_refitted_there():
 
 
 def test_the_mix_model_uses_each_catenarys_tables():
-    """The shipped model carries one schedule per catenary of its mix: on a realistic line it plays
+    """The mix model (v3) carries one schedule per catenary of its mix: on a realistic line it plays
     the Re330-like member as shipped; on the EN 50318 catenary env it refits its tables there
     (LineScheduleSet.refit: the member of that env's catenary) and beats passive."""
     from cpvt_agents.line_schedule import LineScheduleSet
     from cpvt_train.benchmark import controller_options
 
-    ctrl = make_controller("pretrained-line", env_id=LINE)
+    ctrl = make_controller("pretrained-line-v3", env_id=LINE)
     shipped = ctrl.schedule
     assert isinstance(shipped, LineScheduleSet)
     line_env = gym.make(LINE, **dict(controller_options(ctrl, LINE), line="realistic", episode_m=100.0,
@@ -83,13 +83,13 @@ def test_the_mix_model_uses_each_catenarys_tables():
 
 
 def test_each_line_model_keeps_the_target_it_was_trained_with():
-    """The shipped one was trained on the quasi-static target (its config says so); v1 was trained
+    """v3 and v2 were trained on the quasi-static target (its config says so); v1 was trained
     before that default and its run's config has no target_force_N, so on the line env it keeps
     the fixed 120 N it was trained with. On a catenary env a line model meets that env's default
     (passive_mean), as before."""
     from cpvt_train.benchmark import controller_options
 
-    for name, target in (("pretrained-line", "quasi_static"), ("pretrained-line-v2", "quasi_static"),
+    for name, target in (("pretrained-line-v3", "quasi_static"), ("pretrained-line-v2", "quasi_static"),
                          ("pretrained-line-v1", 120.0)):
         ctrl = make_controller(name, env_id=LINE)
         assert ctrl.env_id == LINE

@@ -295,7 +295,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
 
     cache = Path(cache_dir) if cache_dir else None
     env_id = case["env"]
-    ctrl = make_controller(controller_name, trust_pickle, env_id)
+    ctrl = make_controller(controller_name, trust_pickle, env_id, _case_options(case))  # a scheduled one: its expert
     kw = dict(controller_options(ctrl, env_id), **_case_options(case))
     row_kw = dict(kw, speed_kmh=speed, **({"track_class": cls} if cls is not None else {}))
     pas, con = [], []

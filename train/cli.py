@@ -35,7 +35,7 @@ def register(sub, commands: dict) -> None:
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
                    help="passive, pid, feedforward, feedforward+pid, feedforward-adaptive (lines), pretrained, "
-                        "pretrained-line, pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a cpvt train "
+                        "pretrained-line, pretrained-line-v3, pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a cpvt train "
                         "RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
                         "RUN_DIR/checkpoints/rl_model_N_steps.zip, a model STEM.zip/STEM.policy.pt, or an rl-zoo3 "
                         "output folder logs/ALGO/ENV_N (pickles: needs --trust-pickle)")
@@ -107,7 +107,7 @@ def _cmd_benchmark(args) -> int:
 
     for case in suite["cases"]:  # every case's env built once: bad options and speeds as one line
         try:
-            ctrl = make_controller(args.controller, args.trust_pickle, case["env"])
+            ctrl = make_controller(args.controller, args.trust_pickle, case["env"], _case_options(case))
         except (FileNotFoundError, ValueError) as exc:
             raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
         kw = dict(controller_options(ctrl, case["env"]), **_case_options(case))

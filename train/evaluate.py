@@ -150,7 +150,8 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
 
     cpvt = "CPVT" in env_id
     classes = list(track_classes) if cpvt else [None]
-    kw = dict(make_controller(controller_name, trust_pickle).env_options(), **(env_kwargs or {}))
+    ctrl = make_controller(controller_name, trust_pickle, env_id, env_kwargs or {})  # a scheduled one: its expert
+    kw = dict(ctrl.env_options(), **(env_kwargs or {}))
     if kw.get("line") is not None:
         from cpvt_env.errors import InputError
 

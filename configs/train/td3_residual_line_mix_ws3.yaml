@@ -5,8 +5,9 @@
 # the 2 : 1 mix about 100 000) and the EN 50318 lines about 45 000 (2 : 1 mix: about 50 000).
 # assumption: the 2 : 1 mix met `ideal` and shifted the realistic mean by -5.9 N at 300 km/h;
 # this share and length test whether more realistic steps keep both (docs/control.md).
-# Seed 1 of this config is the shipped `pretrained-line` (agents/pretrained_line/README.md):
-# `ideal` 60.8 % at 300 km/h, `realistic` 44.8 % at 300 km/h, 46.2 % over 250-325 km/h.
+# Seed 1 of this config is `pretrained-line-v3` (agents/pretrained_line_v3/README.md), the EN 50318
+# expert of the shipped `pretrained-line`: `ideal` 60.8 % at 300 km/h, `realistic` 44.8 % at
+# 300 km/h, 46.2 % over 250-325 km/h.
 # Otherwise every value and its source as in td3_residual_line_mix_ws.yaml.
 description: TD3 residual over the line-indexed ILC schedules on a 3 to 1 mix of randomised realistic lines and EN 50318 lines (actuator and position error randomised), two line envs batched, quasi-static force target, displacements from the run-in, wave-speed ratio
 cpvt_env/ActivePantographLine-v0:

@@ -1,0 +1,213 @@
+"""A controller scheduled by catenary design: one trained expert per catenary, the expert picked
+from what a train's line database records about the catenary it runs under.
+
+A manifest (``scheduled.json``, JSON, no code) names the experts::
+
+    {"kind": "catenary_scheduled", "feature": "nonuniformity_pct",
+     "experts": [{"catenary": "re330_like", "model": "../pretrained_line_v2/model.policy.pt"},
+                 {"catenary": "en50318", "model": "../pretrained_line_v3/model.policy.pt"}]}
+
+``catenary``: the catenary config (name or path) the expert is for; ``model``: its safe model
+files (``agents.safe_model``; a relative path is taken from the manifest's folder, never a pickle);
+optional ``online_gain``: the expert's line schedule keeps learning on-line under its policy
+(:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``).
+
+The schedule variable is the design catenary's static-elasticity non-uniformity over a span,
+``(max - min) / (max + min)`` in % (EN 50119's measure; :func:`cpvt_env.elasticity.elasticity`):
+14.5 % on the stitched Re330-like catenary, 41.5 % on the unstitched EN 50318 one. It is the
+property that separates what the experts were trained on: the elasticity preview's amplitude
+along a span (docs/control.md, "Why the policy costs points on the EN 50318 catenary"). An env's
+catenary gets the expert whose catenary's non-uniformity is nearest (the first on a tie); a
+catenary none of them was trained on gets the nearest one, which is an extrapolation.
+
+The expert has its own observation layout (env options), so the env must be built for it:
+:meth:`ScheduledController.for_env` (``make_controller(name, env_id=..., env_kwargs=...)``)
+returns the expert itself before the env is built, and then everything a user runs is that
+expert's path, bit for bit. :meth:`ScheduledController.fit` on an env built already picks the
+expert from the env's catenary and refuses an env whose layout is not the expert's.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from functools import lru_cache
+from pathlib import Path
+
+from cpvt_env import LINE_ENV_ID
+from cpvt_env.errors import InputError
+
+from .base import Controller
+
+KIND = "catenary_scheduled"
+FEATURE = "nonuniformity_pct"
+# env options that set what the observation elements mean (not only how many there are)
+LAYOUT_VALUES = (("displacement_reference", "start"), ("preview_scale", "span_mean"))
+
+
+@lru_cache(maxsize=32)
+def _nonuniformity(key: str) -> float:
+    from cpvt_env.elasticity import elasticity
+
+    spec = json.loads(key)
+    return float(elasticity(spec)[FEATURE])
+
+
+def catenary_nonuniformity(catenary) -> float:
+    """The static-elasticity non-uniformity (%) over a span of a catenary config (a name, a
+    path or a validated mapping), cached per config."""
+    if isinstance(catenary, dict):
+        spec = {k: v for k, v in catenary.items() if not k.startswith("_")}
+        spec["_source"] = str(catenary.get("_source") or "catenary=<dict>")
+        return _nonuniformity(json.dumps(spec, sort_keys=True, default=str))
+    return _nonuniformity(json.dumps(str(catenary)))
+
+
+def _default(cls, option: str):
+    return inspect.signature(cls.__init__).parameters[option].default
+
+
+def design_catenary(env_id: str, env_kwargs: dict | None):
+    """The design catenary config of the env ``gym.make(env_id, **env_kwargs)`` would build:
+    the catenary of its ``line`` option (line env; the env's default line when absent), or its
+    ``catenary`` option (catenary envs). A line option that mixes catenaries is refused."""
+    kw = env_kwargs or {}
+    if env_id == LINE_ENV_ID:
+        from cpvt_env.envs.line_env import ActivePantographLineEnv, catenary_name, line_mix
+
+        try:
+            cfgs, _ = line_mix(kw.get("line", _default(ActivePantographLineEnv, "line")), None)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        names = list(dict.fromkeys(catenary_name(c) for c in cfgs))
+        if len(names) > 1:
+            raise InputError(f"line: a scheduled controller runs on lines of one catenary; this line option mixes "
+                             f"{', '.join(names)}")
+        return cfgs[0]["_catenary"]
+    from cpvt_env.envs.active_pantograph import ActivePantographEnv
+
+    if env_id.split("/")[-1] not in ("ActivePantograph-v0", "ActivePantographCPVT-v0"):
+        raise InputError(f"env {env_id!r}: a scheduled controller runs on {LINE_ENV_ID}, "
+                         "cpvt_env/ActivePantograph-v0 or cpvt_env/ActivePantographCPVT-v0")
+    return kw.get("catenary", _default(ActivePantographEnv, "catenary"))
+
+
+def _built_catenary(env):
+    """The design catenary config of a built env (the line env's present line; the catenary env's
+    ``catenary`` option, before any per-episode perturbation)."""
+    from cpvt_env.envs import is_line_env
+
+    u = env.unwrapped
+    if is_line_env(u):
+        cats = list(u.catenaries)
+        if len(cats) > 1:
+            raise ValueError(f"line: a scheduled controller runs on lines of one catenary; this env's line option "
+                             f"mixes {', '.join(cats)}")
+        return u.line_cfgs[0]["_catenary"]
+    return u.cat_cfg
+
+
+def read_manifest(path: Path) -> list[dict]:
+    """The experts of a ``scheduled.json`` (each ``{"catenary", "model"}``, the model path
+    resolved); one-line :class:`InputError` on anything else."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: not a readable scheduled-controller manifest ({type(exc).__name__})") from None
+    if not isinstance(data, dict) or data.get("kind") != KIND or data.get("feature") != FEATURE:
+        raise InputError(f"{path}: a scheduled-controller manifest has kind {KIND!r} and feature {FEATURE!r}")
+    experts = data.get("experts")
+    if not isinstance(experts, list) or not 1 <= len(experts) <= 16:
+        raise InputError(f"{path}: experts must be a list of 1 to 16 {{catenary, model}} entries")
+    out = []
+    for i, e in enumerate(experts):
+        if (not isinstance(e, dict) or not {"catenary", "model"} <= set(e) <= {"catenary", "model", "online_gain"}
+                or not all(isinstance(e[k], str) and e[k] for k in ("catenary", "model"))):
+            raise InputError(f"{path}: experts[{i}] must be {{\"catenary\": NAME, \"model\": PATH}} (two strings), "
+                             "optionally with \"online_gain\"")
+        gain = e.get("online_gain")
+        if gain is not None and (isinstance(gain, bool) or not isinstance(gain, (int, float))
+                                 or not math.isfinite(gain) or gain < 0):
+            raise InputError(f"{path}: experts[{i}].online_gain must be a non-negative number, got {gain!r}")
+        model = Path(e["model"])
+        out.append({"catenary": e["catenary"], "online_gain": None if gain is None else float(gain),
+                    "model": model if model.is_absolute() else (Path(path).parent / model).resolve()})
+    return out
+
+
+class ScheduledController(Controller):
+    """Experts keyed by catenary design (see the module docstring). ``manifest``: the path of a
+    ``scheduled.json``. The experts are :class:`~cpvt_agents.sb3.SB3Controller` (safe form only)."""
+
+    name = "scheduled"
+
+    def __init__(self, manifest: str | Path, label: str | None = None):
+        from .sb3 import SB3Controller
+
+        self.manifest = Path(manifest)
+        self.label = label or str(self.manifest)
+        self.catenaries = []
+        self.experts = []
+        for e in read_manifest(self.manifest):
+            if not e["model"].is_file():
+                raise FileNotFoundError(f"{self.label}: expert model missing: {e['model']}")
+            self.catenaries.append(e["catenary"])
+            self.experts.append(SB3Controller(e["model"], online_gain=e["online_gain"]))
+        self._active = None
+
+    def features(self) -> list[float]:
+        """Each expert's catenary non-uniformity (%), in the manifest's order."""
+        return [catenary_nonuniformity(c) for c in self.catenaries]
+
+    def select(self, catenary) -> int:
+        """The index of the expert for a catenary config (name, path or mapping): the nearest
+        non-uniformity, the first on a tie."""
+        u = catenary_nonuniformity(catenary)
+        if not math.isfinite(u):
+            raise InputError(f"{self.label}: the catenary's elasticity non-uniformity is not finite ({u!r})")
+        dist = [abs(u - f) for f in self.features()]
+        return dist.index(min(dist))
+
+    def for_env(self, env_id: str, env_kwargs: dict | None = None) -> Controller:
+        """The expert for the env ``gym.make(env_id, **env_kwargs)`` would build (``env_kwargs``:
+        the case's own options, without the controller's): build the env with its
+        ``env_options()``."""
+        return self.experts[self.select(design_catenary(env_id, env_kwargs))]
+
+    def env_options(self) -> dict:
+        raise InputError(f"{self.label}: a scheduled controller's observation layout is its expert's, which depends "
+                         "on the env's catenary: make_controller(name, env_id=ENV, env_kwargs=OPTIONS) or "
+                         ".for_env(ENV, OPTIONS) gives the expert")
+
+    def fit(self, env, seed: int = 0):
+        """Picks the expert for the built env's catenary, checks the env has the expert's
+        observation layout, and fits the expert there."""
+        expert = self.experts[self.select(_built_catenary(env))]
+        _check_layout(expert, env, self.label)
+        self._active = expert.fit(env, seed)
+        return self
+
+    def reset(self) -> None:
+        if self._active is not None:
+            self._active.reset()
+
+    def predict(self, obs):
+        if self._active is None:
+            raise RuntimeError(f"{self.label}: fit(env) first (it picks the expert for the env's catenary)")
+        return self._active.predict(obs)
+
+
+def _check_layout(expert, env, label: str) -> None:
+    """The built env's observation is the one the expert was trained on: the same length and the
+    same meaning of the elements that have options (``LAYOUT_VALUES``)."""
+    u = env.unwrapped
+    want = expert.model.observation_space.shape[0] - (1 if expert.schedule is not None else 0)
+    have = env.observation_space.shape[0]
+    bad = [f"{have} observation elements, the expert {want}"] if have != want else []
+    for opt, default in LAYOUT_VALUES:
+        if getattr(u, opt, default) != expert.env_kwargs.get(opt, default):
+            bad.append(f"{opt} {getattr(u, opt, default)!r}, the expert {expert.env_kwargs.get(opt, default)!r}")
+    if bad:
+        raise ValueError(f"{label}: this env is not built for the expert {expert.path} ({'; '.join(bad)}): build it "
+                         "with make_controller(name, env_id=ENV, env_kwargs=OPTIONS).env_options()")

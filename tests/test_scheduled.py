@@ -1,0 +1,155 @@
+"""The controller scheduled by catenary design (agents/scheduled.py, the shipped ``pretrained-line``):
+which expert each catenary gets, that the user's path is the expert's bit for bit, and the
+refusals at the boundary."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cpvt_env  # noqa: F401  (registers the ids)
+from cpvt_agents import make_controller
+from cpvt_agents.evaluate_episode import run_episode
+from cpvt_agents.registry import PRETRAINED_LINE, PRETRAINED_LINE_V2, PRETRAINED_LINE_V3
+from cpvt_agents.scheduled import ScheduledController, read_manifest
+from cpvt_env.elasticity import elasticity
+from cpvt_env.errors import InputError
+
+LINE = "cpvt_env/ActivePantographLine-v0"
+CAT = "cpvt_env/ActivePantograph-v0"
+SHORT = {"episode_m": 100.0, "line_length_m": 2000.0, "run_in_m": 50.0}
+pytestmark = pytest.mark.skipif(not PRETRAINED_LINE.is_file(), reason="no shipped line controller")
+
+
+def test_each_catenary_gets_the_expert_of_the_nearest_nonuniformity():
+    """The gate against an independent computation: each catenary's non-uniformity from
+    cpvt_env.elasticity, the expert whose catenary's is nearest. The two catenaries the
+    experts were trained on get their own expert."""
+    ctrl = make_controller("pretrained-line")
+    assert isinstance(ctrl, ScheduledController) and ctrl.catenaries == ["re330_like", "en50318"]
+    assert [e.path for e in ctrl.experts] == [PRETRAINED_LINE_V2, PRETRAINED_LINE_V3]
+    ref = [elasticity(c)["nonuniformity_pct"] for c in ctrl.catenaries]
+    assert ref[0] < 20.0 < 35.0 < ref[1]  # stitched Re330-like against unstitched EN 50318
+    for cat in ("re330_like", "en50318", "re330_like_unstitched", "re250_like", "re250_stitched_like"):
+        u = elasticity(cat)["nonuniformity_pct"]
+        assert ctrl.select(cat) == int(np.argmin([abs(u - f) for f in ref])), cat
+    assert ctrl.select("re330_like") == 0 and ctrl.select("en50318") == 1
+
+
+@pytest.mark.parametrize("env_id, kw, expert", [
+    (LINE, {"line": "realistic"}, 0), (LINE, {}, 0), (LINE, {"line": "ideal"}, 1), (LINE, {"line": ["ideal"]}, 1),
+    (CAT, {}, 1), ("cpvt_env/ActivePantographCPVT-v0", {"catenary": "re330_like"}, 0)])
+def test_for_env_gives_the_expert_itself(env_id, kw, expert):
+    ctrl = make_controller("pretrained-line")
+    assert ctrl.for_env(env_id, kw) is ctrl.experts[expert]
+    via = make_controller("pretrained-line", env_id=env_id, env_kwargs=kw)
+    assert via.path == [PRETRAINED_LINE_V2, PRETRAINED_LINE_V3][expert]
+    assert via.env_options() == make_controller(["pretrained-line-v2", "pretrained-line-v3"][expert]).env_options()
+
+
+def test_fit_on_a_built_env_runs_the_expert_bit_for_bit():
+    """Built with the expert's options, the scheduled controller's episode is the expert's;
+    built with the other expert's layout, the env is refused in one line."""
+    from cpvt_train.benchmark import controller_options
+
+    v2 = make_controller("pretrained-line-v2", env_id=LINE)
+    env = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", **SHORT))
+    reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
+    ref = run_episode(env, v2.fit(env), 1_000_000, reset)
+    sched = make_controller("pretrained-line").fit(env)
+    got = run_episode(env, sched, 1_000_000, reset)
+    assert np.array_equal(ref["command_N"], got["command_N"]) and ref["metrics"] == got["metrics"]
+    v3 = make_controller("pretrained-line-v3", env_id=LINE)
+    wrong = gym.make(LINE, **dict(controller_options(v3, LINE), line="realistic", **SHORT))
+    with pytest.raises(ValueError, match="not built for the expert .*observation elements.*displacement_reference"):
+        make_controller("pretrained-line").fit(wrong)
+
+
+def test_unselected_and_bad_inputs_are_refused_in_one_line(tmp_path):
+    ctrl = make_controller("pretrained-line")
+    with pytest.raises(InputError, match="for_env"):
+        ctrl.env_options()
+    with pytest.raises(RuntimeError, match="fit"):
+        ctrl.predict(np.zeros(12, np.float32))
+    with pytest.raises(InputError, match="mixes en50318, re330_like|mixes re330_like, en50318"):
+        ctrl.for_env(LINE, {"line": ["ideal", "realistic"]})
+    with pytest.raises(InputError, match="unknown line config .no_such_line"):
+        ctrl.for_env(LINE, {"line": "no_such_line"})
+    with pytest.raises(InputError, match="a scheduled controller runs on"):
+        ctrl.for_env("CartPole-v1", {})
+    with pytest.raises(ValueError, match="env_kwargs needs the env_id"):
+        make_controller("pretrained-line", env_kwargs={})
+    good = json.loads(PRETRAINED_LINE.read_text())
+    cases = {
+        "not json": "{", "kind": dict(good, kind="other"),
+        "entries": dict(good, experts=[{"catenary": "en50318"}]),
+        "extra key": dict(good, experts=[dict(good["experts"][0], trust="yes")]),
+        "no experts": dict(good, experts=[]),
+    }
+    for what, data in cases.items():
+        path = tmp_path / f"{what}.json"
+        path.write_text(data if isinstance(data, str) else json.dumps(data))
+        with pytest.raises(InputError) as err:
+            read_manifest(path)
+        assert "\n" not in str(err.value) and str(path) in str(err.value), what
+    missing = tmp_path / "missing"
+    missing.mkdir()
+    (missing / "scheduled.json").write_text(json.dumps(dict(good, experts=[{"catenary": "en50318",
+                                                                           "model": "nowhere/model.policy.pt"}])))
+    with pytest.raises(FileNotFoundError, match="expert model missing"):
+        make_controller(str(missing))  # a folder with a scheduled.json is a scheduled controller
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "scheduled.json").write_text(json.dumps(dict(good, experts=[{"catenary": "en50318",
+                                                                        "model": str(PRETRAINED_LINE_V3)}])))
+    one = make_controller(str(mine))
+    assert one.for_env(LINE, {"line": "realistic"}).path == PRETRAINED_LINE_V3  # one expert: every catenary's
+
+
+def test_benchmark_rows_are_the_experts(tmp_path):
+    """The scorecard path (benchmark_row) of the scheduled controller gives the expert's rows,
+    on a line case (the Re330-like expert) and a catenary-env case (the EN 50318 one)."""
+    from cpvt_train.benchmark import benchmark_row
+
+    line_case = {"name": "short", "env": LINE, "env_kwargs": dict(line="realistic", **SHORT)}
+    cat_case = {"name": "short_cat", "env": CAT, "env_kwargs": {"first_span": 4, "last_span": 4}}
+    for case, expert in ((line_case, "pretrained-line-v2"), (cat_case, "pretrained-line-v3")):
+        seeds = [1_000_000]
+        a, _ = benchmark_row("pretrained-line", case, 300.0, None, seeds, False, str(tmp_path))
+        b, _ = benchmark_row(expert, case, 300.0, None, seeds, False, str(tmp_path))
+        assert a == b, case["name"]
+
+
+def test_an_adaptive_base_starts_from_the_schedule_and_keeps_learning():
+    """online_gain 0: the adaptive base commands what the fixed schedule does (its tables
+    interpolated at the episode's speed instead of its commands: the same up to rounding); a
+    positive gain changes the commands once spans have been run, and every episode starts again
+    from the schedule's tables (two runs of one episode are identical)."""
+    from cpvt_agents.sb3 import SB3Controller
+    from cpvt_train.benchmark import controller_options
+
+    kw = dict(line="realistic", episode_m=400.0, line_length_m=2000.0, run_in_m=50.0)
+    reset = {"line_seed": 1_000_000, "speed_kmh": 313.0}  # between two speeds of the grid
+    fixed = SB3Controller(PRETRAINED_LINE_V2)
+    env = gym.make(LINE, **dict(controller_options(fixed, LINE), **kw))
+    ref = run_episode(env, fixed.fit(env), 1_000_000, reset)["command_N"]
+    zero = SB3Controller(PRETRAINED_LINE_V2, online_gain=0.0).fit(env)
+    np.testing.assert_allclose(run_episode(env, zero, 1_000_000, reset)["command_N"], ref, rtol=0, atol=1e-6)
+    learning = SB3Controller(PRETRAINED_LINE_V2, online_gain=0.1).fit(env)
+    a = run_episode(env, learning, 1_000_000, reset)["command_N"]
+    assert learning.schedule._ff.online_updates >= 4
+    b = run_episode(env, learning, 1_000_000, reset)["command_N"]
+    assert np.array_equal(a, b) and not np.allclose(a, ref, atol=1e-3)
+
+
+def test_manifest_online_gain_is_checked(tmp_path):
+    good = json.loads(PRETRAINED_LINE.read_text())
+    for bad in (-0.1, float("nan"), True, "0.1"):
+        path = tmp_path / "m.json"
+        path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], online_gain=bad)])))
+        with pytest.raises(InputError, match="online_gain must be a non-negative number"):
+            read_manifest(path)
+    path.write_text(json.dumps(dict(good, experts=[{"catenary": "re330_like", "model": str(PRETRAINED_LINE_V2),
+                                                    "online_gain": 0.1}])))
+    assert ScheduledController(path).experts[0].online_gain == 0.1
