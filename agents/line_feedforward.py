@@ -357,6 +357,18 @@ class LineFeedforwardController(Controller):
         return ctrl
 
 
+def check_online_gain(value, name: str = "online_gain") -> float:
+    """``value`` as an on-line ILC gain: a finite non-negative number (not a bool); a one-line
+    ``ValueError`` naming ``name`` otherwise."""
+    try:
+        gain = float(value) if not isinstance(value, (bool, str)) else math.nan
+    except (TypeError, ValueError, OverflowError):  # not a number, or an integer beyond a float
+        gain = math.nan
+    if not math.isfinite(gain) or gain < 0:
+        raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+    return gain
+
+
 class AdaptiveLineFeedforward(LineFeedforwardController):
     """:class:`LineFeedforwardController` that keeps learning on-line, span by span.
 
@@ -377,9 +389,7 @@ class AdaptiveLineFeedforward(LineFeedforwardController):
 
     def __init__(self, online_gain: float = 0.1, **kwargs):
         super().__init__(**kwargs)
-        if not (math.isfinite(online_gain) and online_gain >= 0):
-            raise ValueError(f"online_gain must be a non-negative number, got {online_gain!r}")
-        self.online_gain = float(online_gain)
+        self.online_gain = check_online_gain(online_gain)
         self._fitted()
 
     def _fitted(self) -> None:
@@ -400,7 +410,9 @@ class AdaptiveLineFeedforward(LineFeedforwardController):
             self.online_updates += 1
         self._acc_sum[:], self._acc_cnt[:] = 0.0, 0.0
 
-    def predict(self, obs):
+    def learn(self, obs) -> None:
+        """The on-line step for one observation: sums its force error into its bin, and takes
+        the ILC step of the span just run when ``obs`` is in the next one."""
         raw = float(obs[self.span_index])
         phi = self._phase(obs)
         if self._cur_span is not None and (raw != self._cur_span or phi < self._last_phi - 0.5):
@@ -411,4 +423,7 @@ class AdaptiveLineFeedforward(LineFeedforwardController):
             k = int(round(phi * self.bins)) % self.bins
             self._acc_sum[k] += decode(obs, FORCE_ERROR)
             self._acc_cnt[k] += 1
+
+    def predict(self, obs):
+        self.learn(obs)
         return super().predict(obs)

@@ -17,7 +17,7 @@ import numpy as np
 from cpvt_env.envs.observation import SPEED, decode
 
 from .base import Controller
-from .line_feedforward import SPAN_ELEMENT, AdaptiveLineFeedforward, LineFeedforwardController
+from .line_feedforward import SPAN_ELEMENT, AdaptiveLineFeedforward, LineFeedforwardController, check_online_gain
 
 
 class LineFeedforwardSchedule(Controller):
@@ -143,8 +143,7 @@ class LineFeedforwardSchedule(Controller):
         for t, sn in zip(tables, seen):
             c = LineFeedforwardController(bins=bins, classes_m=classes, class_halfwidth_m=hw, max_force_N=fmax,
                                           lead_s=lead)
-            c.class_centres_m, c._centres = centres.copy(), centres.tolist()
-            c.span_index, c._span_scale = idx, scale
+            _place_classes(c, centres, idx, scale)
             c.tables[:], c.seen[:] = t, sn
             c._refresh_rows()
             ctrls.append(c)
@@ -158,10 +157,13 @@ class LineFeedforwardSchedule(Controller):
 class AdaptiveLineSchedule(Controller):
     """A :class:`LineFeedforwardSchedule` that keeps learning on-line, as ``feedforward-adaptive``
     does: at an episode's first step, the schedule's tables at the episode's speed (linear between
-    the grid's tables, as its command is) start an :class:`AdaptiveLineFeedforward`, which then
-    takes an ILC step of ``online_gain`` on each span run. ``reset()`` (a new episode) goes back to
-    the schedule's tables. As a residual base (``SB3Controller(online_gain=...)``) the table keeps
-    learning what the policy's correction leaves periodic. Deterministic."""
+    the grid's tables, as its command is) start an :class:`AdaptiveLineFeedforward` with the
+    settings of the schedule's controllers (bins, classes, lead, smoothing, ``fill_unseen``),
+    which then takes an ILC step of ``online_gain`` on each span run. ``reset()`` (a new episode)
+    and ``fit`` go back to the schedule's tables. The command saturates at the actuator limit
+    of the env the schedule was fitted on, as the schedule's does. As a residual base
+    (``SB3Controller(online_gain=...)``) the table keeps learning what the policy's correction
+    leaves periodic. Deterministic."""
 
     name = "feedforward-line-schedule-adaptive"
 
@@ -169,8 +171,7 @@ class AdaptiveLineSchedule(Controller):
         if not isinstance(schedule, LineFeedforwardSchedule):
             raise ValueError("an adaptive line schedule needs a LineFeedforwardSchedule")
         self.schedule = schedule
-        self.online_gain = float(online_gain)
-        AdaptiveLineFeedforward(online_gain=self.online_gain)  # checks the gain (a one-line ValueError)
+        self.online_gain = check_online_gain(online_gain)
         self.max_force, self.lead_s, self.span_index = schedule.max_force, schedule.lead_s, schedule.span_index
         self._ff = None
 
@@ -181,11 +182,11 @@ class AdaptiveLineSchedule(Controller):
         if w > 0.0:
             c1 = self.schedule.controllers[j + 1]
             tables, seen = (1.0 - w) * tables + w * c1.tables, seen | c1.seen
-        ff = AdaptiveLineFeedforward(online_gain=self.online_gain, bins=c0.bins, classes_m=c0.classes_m,
-                                     class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force,
-                                     lead_s=c0.lead_s)
-        ff.class_centres_m, ff._centres = c0.class_centres_m.copy(), c0.class_centres_m.tolist()
-        ff.span_index, ff._span_scale = c0.span_index, c0._span_scale
+        ff = AdaptiveLineFeedforward(online_gain=self.online_gain, bins=c0.bins, gain=c0.gain,
+                                     iterations=c0.iterations, smooth_bins=c0.smooth, kp=c0.kp,
+                                     classes_m=c0.classes_m, class_halfwidth_m=c0.class_halfwidth_m,
+                                     max_force_N=c0.max_force, lead_s=c0.lead_s, fill_unseen=c0.fill_unseen)
+        _place_classes(ff, c0.class_centres_m, c0.span_index, c0._span_scale)
         ff.set_tables(tables, seen)
         return ff
 
@@ -195,14 +196,26 @@ class AdaptiveLineSchedule(Controller):
     def predict(self, obs):
         if self._ff is None:
             self._ff = self._start(decode(obs, SPEED))
-        return self._ff.predict(obs)
+        self._ff.learn(obs)
+        env_max = getattr(self.schedule, "_env_max", self.max_force)
+        return np.array([min(1.0, max(-1.0, self._ff.command_N(obs) / env_max))], np.float32)
 
     def fit(self, env, seed: int = 0):
+        """The schedule's :meth:`~LineFeedforwardSchedule.fit` (layout check, actuator limit);
+        the next episode starts from its tables."""
         self.schedule.fit(env, seed)
+        self._ff = None
         return self
 
     def env_options(self) -> dict:
         return {"span_length": True}
+
+
+def _place_classes(ctrl: LineFeedforwardController, centres, span_index: int, span_scale: float) -> None:
+    """Gives ``ctrl`` the class centres (m) and the ``span_length`` element (index, scale) of
+    fitted tables."""
+    ctrl.class_centres_m, ctrl._centres = np.array(centres, float), [float(c) for c in centres]
+    ctrl.span_index, ctrl._span_scale = int(span_index), float(span_scale)
 
 
 class LineScheduleSet:

@@ -29,7 +29,7 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
                     env_kwargs: dict | None = None):
     """A controller by name, or the trained model at a path (``.zip``, ``.policy.pt`` or the
     stem; a folder with a ``scheduled.json``): its safe form is loaded; an SB3 zip or pickle only
-    with ``trust_pickle=True``.
+    with ``trust_pickle=True`` (a scheduled controller's experts: the safe form only).
 
     With ``env_kwargs`` (the options the env will be built with, besides the controller's own)
     a scheduled controller (``pretrained-line``; :mod:`cpvt_agents.scheduled`) gives its expert
@@ -94,10 +94,11 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
             raise FileNotFoundError(f"pretrained model missing: {PRETRAINED} "
                                     "(agents/pretrained/README.md says how to rebuild it)")
         return SB3Controller(PRETRAINED)  # never a pickle
-    if Path(name).is_dir() and (Path(name) / "scheduled.json").is_file():
+    manifest = Path(name) if Path(name).name == "scheduled.json" else Path(name) / "scheduled.json"
+    if manifest.is_file():
         from .scheduled import ScheduledController
 
-        return ScheduledController(Path(name) / "scheduled.json")
+        return ScheduledController(manifest)
     if Path(name).is_dir():
         model, zoo = resolve_model_dir(Path(name))
         return SB3Controller(model, trust_pickle=trust_pickle, zoo_params=zoo)
@@ -135,4 +136,5 @@ def resolve_model_dir(d: Path) -> tuple[Path, Path | None]:
                 return cand, zoo
         raise FileNotFoundError(f"--controller {d}: rl-zoo3 folder without {final.name} or best_model.zip")
     raise FileNotFoundError(f"--controller {d}: no model in this folder (a cpvt train run has model.zip and "
-                            "model.policy.pt, its eval/ best_model.*; an rl-zoo3 run ENV.zip and ENV/config.yml)")
+                            "model.policy.pt, its eval/ best_model.*; an rl-zoo3 run ENV.zip and ENV/config.yml; a scheduled "
+                            "controller scheduled.json)")

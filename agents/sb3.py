@@ -54,6 +54,10 @@ class SB3Controller(Controller):
         from .safe_model import has_safe_form, load_policy, stem_of
 
         self.path = Path(path)
+        if online_gain is not None:
+            from .line_feedforward import check_online_gain
+
+            online_gain = check_online_gain(online_gain)
         self.online_gain = online_gain
         self._zoo = Path(zoo_params) if zoo_params is not None else None
         stem = stem_of(self.path)
@@ -71,6 +75,8 @@ class SB3Controller(Controller):
         self.env_id = None  # the env it was trained on, where its run says so
         if self._zoo is not None:  # an rl-zoo3 run: env options from its config.yml / args.yml
             self.env_kwargs = zoo_env_kwargs(self._zoo)
+            if self.online_gain is not None:
+                raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
             return
         run_dir = self.path.parent
         if not (run_dir / "config.yaml").is_file() and run_dir.name in ("checkpoints", "eval"):
@@ -91,6 +97,8 @@ class SB3Controller(Controller):
                 if not sched.is_file():
                     raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
                 self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
+        if self.online_gain is not None and not hasattr(self.schedule, "span_index"):
+            raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
 
     def _load_pickled(self, stem: Path, trust_pickle: bool) -> None:
         """The SB3 zip and the ``vecnormalize.pkl`` beside it: these unpickle, so only with
@@ -191,8 +199,6 @@ class SB3Controller(Controller):
 
                 sched = AdaptiveLineSchedule(sched, self.online_gain)
             self.schedule = sched
-        elif self.online_gain is not None:
-            raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
         return self
 
     def reset(self) -> None:

@@ -42,8 +42,9 @@ from .base import Controller
 
 KIND = "catenary_scheduled"
 FEATURE = "nonuniformity_pct"
-# env options that set what the observation elements mean (not only how many there are)
-LAYOUT_VALUES = (("displacement_reference", "start"), ("preview_scale", "span_mean"))
+# the env options that set which observation elements there are and what they mean
+LAYOUT_OPTIONS = ("preview_m", "section_progress", "span_length", "wave_speed_ratio", "displacement_reference",
+                  "preview_scale")
 
 
 @lru_cache(maxsize=32)
@@ -65,15 +66,29 @@ def catenary_nonuniformity(catenary) -> float:
 
 
 def _default(cls, option: str):
-    return inspect.signature(cls.__init__).parameters[option].default
+    """The default of a constructor option of ``cls`` (or of the first class in its MRO that
+    names it: the CPVT env passes its options on to the catenary env's)."""
+    for c in cls.__mro__:
+        p = inspect.signature(c.__init__).parameters.get(option)
+        if p is not None:
+            return p.default
+    raise KeyError(option)
+
+
+ENV_IDS = (LINE_ENV_ID, "cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0")
 
 
 def design_catenary(env_id: str, env_kwargs: dict | None):
     """The design catenary config of the env ``gym.make(env_id, **env_kwargs)`` would build:
-    the catenary of its ``line`` option (line env; the env's default line when absent), or its
+    the catenary of its ``line`` option (the line env, where absent its default line; or
+    ``cpvt_env/ActivePantograph-v0`` given ``line``, which builds the line env), or its
     ``catenary`` option (catenary envs). A line option that mixes catenaries is refused."""
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise InputError(f"env_kwargs must be a mapping of env options, got {type(env_kwargs).__name__}")
     kw = env_kwargs or {}
-    if env_id == LINE_ENV_ID:
+    if env_id not in ENV_IDS:
+        raise InputError(f"env {env_id!r}: a scheduled controller runs on {', '.join(ENV_IDS)}")
+    if env_id == LINE_ENV_ID or (env_id == ENV_IDS[1] and kw.get("line") is not None):
         from cpvt_env.envs.line_env import ActivePantographLineEnv, catenary_name, line_mix
 
         try:
@@ -87,9 +102,6 @@ def design_catenary(env_id: str, env_kwargs: dict | None):
         return cfgs[0]["_catenary"]
     from cpvt_env.envs.active_pantograph import ActivePantographEnv
 
-    if env_id.split("/")[-1] not in ("ActivePantograph-v0", "ActivePantographCPVT-v0"):
-        raise InputError(f"env {env_id!r}: a scheduled controller runs on {LINE_ENV_ID}, "
-                         "cpvt_env/ActivePantograph-v0 or cpvt_env/ActivePantographCPVT-v0")
     return kw.get("catenary", _default(ActivePantographEnv, "catenary"))
 
 
@@ -108,31 +120,54 @@ def _built_catenary(env):
     return u.cat_cfg
 
 
+MANIFEST_KEYS = {"kind", "feature", "experts", "description"}
+EXPERT_KEYS = {"catenary", "model", "online_gain"}
+
+
+def _relative_to(base: Path, value: str) -> Path:
+    p = Path(value)
+    return p if p.is_absolute() else (base / p).resolve()
+
+
 def read_manifest(path: Path) -> list[dict]:
-    """The experts of a ``scheduled.json`` (each ``{"catenary", "model"}``, the model path
-    resolved); one-line :class:`InputError` on anything else."""
+    """The experts of a ``scheduled.json``: each ``{"catenary", "model", "online_gain"}`` with
+    ``model`` (and a ``catenary`` given as a ``.yaml`` path) resolved from the manifest's folder,
+    ``online_gain`` None where not given; one-line :class:`InputError` on anything else."""
+    from .line_feedforward import check_online_gain
+
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, ValueError) as exc:
         raise InputError(f"{path}: not a readable scheduled-controller manifest ({type(exc).__name__})") from None
     if not isinstance(data, dict) or data.get("kind") != KIND or data.get("feature") != FEATURE:
         raise InputError(f"{path}: a scheduled-controller manifest has kind {KIND!r} and feature {FEATURE!r}")
+    unknown = sorted(set(data) - MANIFEST_KEYS)
+    if unknown:
+        raise InputError(f"{path}: unknown manifest key(s) {', '.join(map(repr, unknown))}; allowed: "
+                         f"{', '.join(sorted(MANIFEST_KEYS))}")
+    if not isinstance(data.get("description", ""), str):
+        raise InputError(f"{path}: description must be a string")
     experts = data.get("experts")
     if not isinstance(experts, list) or not 1 <= len(experts) <= 16:
         raise InputError(f"{path}: experts must be a list of 1 to 16 {{catenary, model}} entries")
-    out = []
+    out, base = [], Path(path).parent
     for i, e in enumerate(experts):
-        if (not isinstance(e, dict) or not {"catenary", "model"} <= set(e) <= {"catenary", "model", "online_gain"}
+        if (not isinstance(e, dict) or not {"catenary", "model"} <= set(e) <= EXPERT_KEYS
                 or not all(isinstance(e[k], str) and e[k] for k in ("catenary", "model"))):
             raise InputError(f"{path}: experts[{i}] must be {{\"catenary\": NAME, \"model\": PATH}} (two strings), "
                              "optionally with \"online_gain\"")
         gain = e.get("online_gain")
-        if gain is not None and (isinstance(gain, bool) or not isinstance(gain, (int, float))
-                                 or not math.isfinite(gain) or gain < 0):
-            raise InputError(f"{path}: experts[{i}].online_gain must be a non-negative number, got {gain!r}")
-        model = Path(e["model"])
-        out.append({"catenary": e["catenary"], "online_gain": None if gain is None else float(gain),
-                    "model": model if model.is_absolute() else (Path(path).parent / model).resolve()})
+        if gain is not None:
+            try:
+                gain = check_online_gain(gain, f"experts[{i}].online_gain")
+            except ValueError as exc:
+                raise InputError(f"{path}: {exc}") from None
+        cat = e["catenary"]
+        if Path(cat).suffix in (".yaml", ".yml"):
+            cat = str(_relative_to(base, cat))
+        if cat in [o["catenary"] for o in out]:
+            raise InputError(f"{path}: experts[{i}].catenary {e['catenary']!r} is another expert's already")
+        out.append({"catenary": cat, "online_gain": gain, "model": _relative_to(base, e["model"])})
     return out
 
 
@@ -143,17 +178,33 @@ class ScheduledController(Controller):
     name = "scheduled"
 
     def __init__(self, manifest: str | Path, label: str | None = None):
+        from .safe_model import has_safe_form
         from .sb3 import SB3Controller
 
         self.manifest = Path(manifest)
         self.label = label or str(self.manifest)
         self.catenaries = []
         self.experts = []
-        for e in read_manifest(self.manifest):
-            if not e["model"].is_file():
-                raise FileNotFoundError(f"{self.label}: expert model missing: {e['model']}")
+        for i, e in enumerate(read_manifest(self.manifest)):
+            if not has_safe_form(e["model"]):
+                raise InputError(f"{self.label}: experts[{i}].model: no model in the safe form at {e['model']} "
+                                 "(STEM.policy.pt with STEM.json; a scheduled controller loads no pickle)")
+            try:
+                u = catenary_nonuniformity(e["catenary"])  # the config exists and has a finite elasticity
+            except (InputError, ValueError, OSError, KeyError) as exc:
+                raise InputError(f"{self.label}: experts[{i}].catenary: {str(exc).splitlines()[0]}") from None
+            if not math.isfinite(u):
+                raise InputError(f"{self.label}: experts[{i}].catenary: its elasticity non-uniformity is not finite")
+            if u in self.features():
+                j = self.features().index(u)
+                raise InputError(f"{self.label}: experts[{i}].catenary {e['catenary']!r} has the non-uniformity of "
+                                 f"experts[{j}] ({u:.2f} %): it would never be picked")
+            try:
+                expert = SB3Controller(e["model"], online_gain=e["online_gain"])
+            except ValueError as exc:
+                raise InputError(f"{self.label}: experts[{i}]: {exc}") from None
             self.catenaries.append(e["catenary"])
-            self.experts.append(SB3Controller(e["model"], online_gain=e["online_gain"]))
+            self.experts.append(expert)
         self._active = None
 
     def features(self) -> list[float]:
@@ -200,14 +251,21 @@ class ScheduledController(Controller):
 
 def _check_layout(expert, env, label: str) -> None:
     """The built env's observation is the one the expert was trained on: the same length and the
-    same meaning of the elements that have options (``LAYOUT_VALUES``)."""
+    same observation options (``LAYOUT_OPTIONS``: which elements there are and what they mean;
+    the force target is not among them, it differs between the line and the catenary envs)."""
     u = env.unwrapped
     want = expert.model.observation_space.shape[0] - (1 if expert.schedule is not None else 0)
     have = env.observation_space.shape[0]
     bad = [f"{have} observation elements, the expert {want}"] if have != want else []
-    for opt, default in LAYOUT_VALUES:
-        if getattr(u, opt, default) != expert.env_kwargs.get(opt, default):
-            bad.append(f"{opt} {getattr(u, opt, default)!r}, the expert {expert.env_kwargs.get(opt, default)!r}")
+    for opt in LAYOUT_OPTIONS:
+        default = _default(type(u), opt)
+        got, need = _layout_value(getattr(u, opt, default)), _layout_value(expert.env_kwargs.get(opt, default))
+        if got != need:
+            bad.append(f"{opt} {got!r}, the expert {need!r}")
     if bad:
         raise ValueError(f"{label}: this env is not built for the expert {expert.path} ({'; '.join(bad)}): build it "
                          "with make_controller(name, env_id=ENV, env_kwargs=OPTIONS).env_options()")
+
+
+def _layout_value(v):
+    return tuple(float(d) for d in v) if isinstance(v, (list, tuple)) else v

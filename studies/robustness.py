@@ -18,6 +18,7 @@ import numpy as np
 import cpvt_env  # noqa: F401
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.evaluate_episode import run_episode
+from cpvt_train.benchmark import controller_options
 
 CASES = [
     ("nominal", {}),
@@ -41,7 +42,7 @@ def main() -> None:
         ctrls = {}
         for name in args.controllers.split(","):
             c = make_controller(name, env_id=ENV, env_kwargs={})  # a scheduled one: its expert for this env
-            kw = c.env_options()  # the observation layout it was trained on
+            kw = controller_options(c, ENV)  # the observation layout it was trained on, without line options
             ctrls[name] = (c.fit(gym.make(ENV, speed_kmh=args.speed, **kw), seed=1000), kw)
         print(f"{args.speed:g} km/h, {args.episodes} episodes per case (seeds 0..{args.episodes - 1})\n")
         print("| case | controller | σ passive (N) | σ controlled (N) | σ reduction, mean (min … max) | mean shift (N) |")

@@ -35,11 +35,15 @@ def test_each_catenary_gets_the_expert_of_the_nearest_nonuniformity():
         u = elasticity(cat)["nonuniformity_pct"]
         assert ctrl.select(cat) == int(np.argmin([abs(u - f) for f in ref])), cat
     assert ctrl.select("re330_like") == 0 and ctrl.select("en50318") == 1
+    documented = {"re330_like": 0, "re250_stitched_like": 0, "re330_like_unstitched": 1, "en50318": 1,
+                  "re250_like": 1}  # agents/pretrained_line/README.md's table
+    assert {c: ctrl.select(c) for c in documented} == documented
 
 
 @pytest.mark.parametrize("env_id, kw, expert", [
     (LINE, {"line": "realistic"}, 0), (LINE, {}, 0), (LINE, {"line": "ideal"}, 1), (LINE, {"line": ["ideal"]}, 1),
-    (CAT, {}, 1), ("cpvt_env/ActivePantographCPVT-v0", {"catenary": "re330_like"}, 0)])
+    (CAT, {}, 1), (CAT, {"line": "realistic"}, 0), (CAT, {"catenary": "re330_like"}, 0),
+    ("cpvt_env/ActivePantographCPVT-v0", {"catenary": "re330_like"}, 0)])
 def test_for_env_gives_the_expert_itself(env_id, kw, expert):
     ctrl = make_controller("pretrained-line")
     assert ctrl.for_env(env_id, kw) is ctrl.experts[expert]
@@ -64,6 +68,10 @@ def test_fit_on_a_built_env_runs_the_expert_bit_for_bit():
     wrong = gym.make(LINE, **dict(controller_options(v3, LINE), line="realistic", **SHORT))
     with pytest.raises(ValueError, match="not built for the expert .*observation elements.*displacement_reference"):
         make_controller("pretrained-line").fit(wrong)
+    moved = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", preview_m=[1.0, 3.0, 5.0], **SHORT))
+    with pytest.raises(ValueError, match=r"not built for the expert .*preview_m \(1.0, 3.0, 5.0\)") as err:
+        make_controller("pretrained-line").fit(moved)  # as many elements as the expert's, other distances
+    assert "observation elements" not in str(err.value)
 
 
 def test_unselected_and_bad_inputs_are_refused_in_one_line(tmp_path):
@@ -80,12 +88,16 @@ def test_unselected_and_bad_inputs_are_refused_in_one_line(tmp_path):
         ctrl.for_env("CartPole-v1", {})
     with pytest.raises(ValueError, match="env_kwargs needs the env_id"):
         make_controller("pretrained-line", env_kwargs={})
+    with pytest.raises(InputError, match="env_kwargs must be a mapping"):
+        ctrl.for_env(LINE, ["line", "realistic"])
     good = json.loads(PRETRAINED_LINE.read_text())
     cases = {
         "not json": "{", "kind": dict(good, kind="other"),
         "entries": dict(good, experts=[{"catenary": "en50318"}]),
         "extra key": dict(good, experts=[dict(good["experts"][0], trust="yes")]),
         "no experts": dict(good, experts=[]),
+        "unknown top-level key": dict(good, trust_pickle=True), "description": dict(good, description=5),
+        "twice the same catenary": dict(good, experts=[good["experts"][0], good["experts"][0]]),
     }
     for what, data in cases.items():
         path = tmp_path / f"{what}.json"
@@ -97,14 +109,36 @@ def test_unselected_and_bad_inputs_are_refused_in_one_line(tmp_path):
     missing.mkdir()
     (missing / "scheduled.json").write_text(json.dumps(dict(good, experts=[{"catenary": "en50318",
                                                                            "model": "nowhere/model.policy.pt"}])))
-    with pytest.raises(FileNotFoundError, match="expert model missing"):
+    with pytest.raises(InputError, match=r"experts\[0\].model: no model in the safe form") as err:
         make_controller(str(missing))  # a folder with a scheduled.json is a scheduled controller
+    assert "\n" not in str(err.value)
+    for label, expert in {"catenary": {"catenary": "no_such_catenary", "model": str(PRETRAINED_LINE_V3)},
+                          "": {"catenary": "en50318", "model": str(PRETRAINED_LINE_V3.parent.parent / "pretrained"
+                                                                   / "model.policy.pt"), "online_gain": 0.1}}.items():
+        (missing / "scheduled.json").write_text(json.dumps(dict(good, experts=[expert])))
+        with pytest.raises(InputError, match=r"experts\[0\]" + (f".{label}" if label else
+                                                                 ": .*online_gain needs a residual model")) as err:
+            make_controller(str(missing))
+        assert "\n" not in str(err.value)
     mine = tmp_path / "mine"
     mine.mkdir()
     (mine / "scheduled.json").write_text(json.dumps(dict(good, experts=[{"catenary": "en50318",
                                                                         "model": str(PRETRAINED_LINE_V3)}])))
     one = make_controller(str(mine))
     assert one.for_env(LINE, {"line": "realistic"}).path == PRETRAINED_LINE_V3  # one expert: every catenary's
+    (mine / "cats").mkdir()
+    (mine / "cats" / "mine.yaml").write_text((PRETRAINED_LINE.parents[2] / "configs" / "catenary"
+                                              / "en50318.yaml").read_text())
+    (mine / "scheduled.json").write_text(json.dumps(dict(good, experts=[
+        {"catenary": "re330_like", "model": str(PRETRAINED_LINE_V2)},
+        {"catenary": "cats/mine.yaml", "model": str(PRETRAINED_LINE_V3)}])))
+    two = make_controller(str(mine))  # a catenary path is taken from the manifest's folder, as a model path
+    assert two.catenaries[1] == str((mine / "cats" / "mine.yaml").resolve()) and two.select("en50318") == 1
+    (mine / "scheduled.json").write_text(json.dumps(dict(good, experts=[
+        {"catenary": "en50318", "model": str(PRETRAINED_LINE_V2)},
+        {"catenary": "cats/mine.yaml", "model": str(PRETRAINED_LINE_V3)}])))
+    with pytest.raises(InputError, match=r"experts\[1\].catenary .* non-uniformity of experts\[0\].*never be picked"):
+        make_controller(str(mine))  # the same catenary under another name
 
 
 def test_benchmark_rows_are_the_experts(tmp_path):
@@ -145,7 +179,7 @@ def test_an_adaptive_base_starts_from_the_schedule_and_keeps_learning():
 
 def test_manifest_online_gain_is_checked(tmp_path):
     good = json.loads(PRETRAINED_LINE.read_text())
-    for bad in (-0.1, float("nan"), True, "0.1"):
+    for bad in (-0.1, float("nan"), True, "0.1", 10 ** 400):
         path = tmp_path / "m.json"
         path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], online_gain=bad)])))
         with pytest.raises(InputError, match="online_gain must be a non-negative number"):
@@ -153,3 +187,17 @@ def test_manifest_online_gain_is_checked(tmp_path):
     path.write_text(json.dumps(dict(good, experts=[{"catenary": "re330_like", "model": str(PRETRAINED_LINE_V2),
                                                     "online_gain": 0.1}])))
     assert ScheduledController(path).experts[0].online_gain == 0.1
+
+
+def test_an_adaptive_base_on_a_catenary_env_starts_from_the_refitted_table():
+    """On a catenary env the schedule is refitted there with its unmeasured bins filled
+    (``fill_unseen``); the adaptive base at gain 0 commands what that refitted schedule does."""
+    from cpvt_agents.sb3 import SB3Controller
+    from cpvt_train.benchmark import controller_options
+
+    fixed = SB3Controller(PRETRAINED_LINE_V3)
+    env = gym.make(CAT, **dict(controller_options(fixed, CAT), speed_kmh=300.0, first_span=4, last_span=4))
+    ref = run_episode(env, fixed.fit(env, seed=1000), 3)["command_N"]
+    zero = SB3Controller(PRETRAINED_LINE_V3, online_gain=0.0).fit(env, seed=1000)
+    assert zero.schedule.schedule.controllers[0].fill_unseen
+    np.testing.assert_allclose(run_episode(env, zero, 3)["command_N"], ref, rtol=0, atol=1e-6)

@@ -38,7 +38,8 @@ def register(sub, commands: dict) -> None:
                         "pretrained-line, pretrained-line-v3, pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a cpvt train "
                         "RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
                         "RUN_DIR/checkpoints/rl_model_N_steps.zip, a model STEM.zip/STEM.policy.pt, or an rl-zoo3 "
-                        "output folder logs/ALGO/ENV_N (pickles: needs --trust-pickle)")
+                        "output folder logs/ALGO/ENV_N (pickles: needs --trust-pickle), or a scheduled controller's "
+                        "scheduled.json or its folder (agents/pretrained_line/README.md)")
     e.add_argument("--env", default="cpvt_env/ActivePantograph-v0", choices=ENV_IDS, metavar="ID",
                    help=f"environment id: {', '.join(ENV_IDS)}")
     e.add_argument("--speeds", type=_speed_list, default=[200.0, 250.0, 300.0, 325.0],
@@ -102,6 +103,7 @@ def _cmd_benchmark(args) -> int:
     if args.ray_address and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
     suite = load_suite(args.suite)  # one-line errors before any work
+    seeds = _seed_list(args.seeds) if args.seeds is not None else None
     from cpvt_agents import make_controller
     from cpvt_train.benchmark import _case_options, controller_options
 
@@ -118,7 +120,6 @@ def _cmd_benchmark(args) -> int:
                                where=(f"{args.suite}: env_kwargs/actuator", f"{args.suite}: speeds_kmh"))
         except InputError as exc:
             raise InputError(f"case {case['name']}: {exc}") from None
-    seeds = _seed_list(args.seeds) if args.seeds is not None else None
     cache = None if args.no_cache else (args.cache or default_cache())
     try:
         card, traces = benchmark(args.controller, args.suite, seeds, args.trust_pickle, args.jobs, args.backend,

@@ -79,7 +79,7 @@ def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
         env = gym.make(env_id, **kw)
-        ctrl = make_controller(controller_name, trust_pickle).fit(env, seed=FIT_SEED)
+        ctrl = make_controller(controller_name, trust_pickle, env_id).fit(env, seed=FIT_SEED)
         pas, con = [], []
         for e in range(episodes):
             ep_p = run_episode(env, PassiveController(), seed + e)
@@ -118,13 +118,20 @@ def _model_fingerprint(controller_name: str) -> str | None:
     p = Path(controller_name)
     if not p.exists():
         return None
-    files = sorted(f for f in (p.iterdir() if p.is_dir() else p.parent.iterdir()) if f.is_file())
+    folder = p if p.is_dir() else p.parent
+    folders = [folder]
+    manifest = p if p.name == "scheduled.json" else folder / "scheduled.json"
+    if manifest.is_file():  # a scheduled controller: its experts' files too
+        from cpvt_agents.scheduled import read_manifest
+
+        folders += sorted({e["model"].parent for e in read_manifest(manifest)})
     h = hashlib.sha256()
-    for f in files:
-        if f.name.startswith(".cpvt") or f.suffix == ".lock":
-            continue
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
+    for d in folders:
+        for f in sorted(f for f in d.iterdir() if f.is_file()):
+            if f.name.startswith(".cpvt") or f.suffix == ".lock":
+                continue
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
 
