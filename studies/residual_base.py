@@ -1,0 +1,128 @@
+"""Which base a line residual policy does best over: a probe on validation lines.
+
+Usage: python studies/residual_base.py [--model pretrained-line-v2] [--speeds 250,275,300,325]
+       [--seeds 700000-700004] [--out residual_base.json]
+
+The policy's weights stay as shipped; only the base under it changes: its schedule (as shipped,
+linear in speed between the grid's tables), the line-indexed table fitted at the row's speed on
+training lines (fit seed 1000, as the ``feedforward`` baseline), the same learning on-line
+(``online_gain`` 0.1, as ``feedforward-adaptive``), and the schedule's tables learning on-line
+(``SB3Controller(online_gain=0.1)``). Each base alone is scored too. The cases are the
+``realistic`` suite's (1 km after a 200 m run-in, default actuator). The line seeds must be of
+the training range (default 700000-700004, lines no scorecard uses), so that a choice made
+here is not made on test lines. Prints a Markdown table (σ reduction against passive per speed,
+mean over the lines, worst row, mean shift) and writes the per-line figures as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import cpvt_env  # noqa: F401
+from cpvt_agents import PassiveController, make_controller
+from cpvt_agents.base import Controller
+from cpvt_agents.evaluate_episode import run_episode
+from cpvt_agents.line_feedforward import AdaptiveLineFeedforward, LineFeedforwardController
+from cpvt_agents.sb3 import SB3Controller
+from cpvt_env.io import write_json
+from cpvt_train.benchmark import check_training_seed, controller_options
+from cpvt_train.evaluate import FIT_SEED
+
+LINE = "cpvt_env/ActivePantographLine-v0"
+CASE = dict(line="realistic", line_length_m=3000.0, episode_m=1000.0, run_in_m=200.0)  # the realistic suite's
+
+
+class Alone(Controller):
+    """A base commanding alone (its reset per episode)."""
+
+    def __init__(self, base):
+        self.base = base
+
+    def reset(self):
+        self.base.reset()
+
+    def predict(self, obs):
+        return self.base.predict(obs)
+
+
+class PolicyOver(Controller):
+    """A residual model's policy over another base (the model's arithmetic, the base's command)."""
+
+    def __init__(self, model: SB3Controller, base):
+        self.model, self.base = model, base
+
+    def reset(self):
+        self.base.reset()
+
+    def predict(self, obs):
+        self.model.schedule = self.base
+        return self.model.predict(obs)
+
+
+def _adaptive_copy(ff: LineFeedforwardController) -> AdaptiveLineFeedforward:
+    with tempfile.TemporaryDirectory() as d:
+        ff.save(Path(d) / "ff.npz")
+        return AdaptiveLineFeedforward.load(Path(d) / "ff.npz", online_gain=0.1)
+
+
+def controllers(model_name: str, env) -> dict:
+    model = make_controller(model_name, env_id=LINE).fit(env, seed=FIT_SEED)
+    ff = LineFeedforwardController().fit(env, seed=FIT_SEED)
+    adaptive_schedule = SB3Controller(model.path, online_gain=0.1).fit(env, seed=FIT_SEED)
+    return {
+        "the schedule alone": Alone(model.schedule),
+        "the table at speed alone (feedforward)": Alone(ff),
+        "adaptive alone (feedforward-adaptive)": Alone(_adaptive_copy(ff)),
+        f"{model_name} over the schedule (shipped)": model,
+        f"{model_name} over the table at speed": PolicyOver(make_controller(model_name, env_id=LINE).fit(env), ff),
+        f"{model_name} over adaptive": PolicyOver(make_controller(model_name, env_id=LINE).fit(env),
+                                                  _adaptive_copy(ff)),
+        f"{model_name} over the schedule, adaptive": adaptive_schedule,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default="pretrained-line-v2")
+    ap.add_argument("--speeds", default="250,275,300,325")
+    ap.add_argument("--seeds", default="700000-700004")
+    ap.add_argument("--out", default="residual_base.json")
+    args = ap.parse_args()
+    speeds = [float(s) for s in args.speeds.split(",")]
+    a, _, b = args.seeds.partition("-")
+    seeds = list(range(int(a), int(b or a) + 1))
+    for s in seeds:
+        check_training_seed(s, "--seeds")
+    warnings.simplefilter("ignore")
+    res: dict = {}
+    for speed in speeds:
+        probe = make_controller(args.model, env_id=LINE)
+        env = gym.make(LINE, **dict(controller_options(probe, LINE), **CASE, speed_kmh=speed))
+        reset = lambda s: {"line_seed": s, "speed_kmh": speed}  # noqa: E731
+        pas = [run_episode(env, PassiveController(), s, reset(s))["metrics"] for s in seeds]
+        for name, ctrl in controllers(args.model, env).items():
+            ms = [run_episode(env, ctrl, s, reset(s))["metrics"] for s in seeds]
+            res.setdefault(name, {})[speed] = {
+                "std_reduction_pct": [100 * (p["std_N"] - m["std_N"]) / p["std_N"] for p, m in zip(pas, ms)],
+                "mean_shift_N": [m["mean_N"] - p["mean_N"] for p, m in zip(pas, ms)],
+                "loss_pct": [m["loss_pct"] for m in ms], "min_N": [m["min_N"] for m in ms]}
+        env.close()
+    write_json(args.out, {"model": args.model, "seeds": seeds, "speeds_kmh": speeds, "controllers": res})
+    print("| controller | " + " | ".join(f"{s:g}" for s in speeds) + " | mean (worst row) | mean shift N per speed |")
+    print("|---|" + "---:|" * len(speeds) + "---|---|")
+    for name, rows in res.items():
+        red = [float(np.mean(rows[s]["std_reduction_pct"])) for s in speeds]
+        worst = min(min(rows[s]["std_reduction_pct"]) for s in speeds)
+        shift = ", ".join(f"{np.mean(rows[s]['mean_shift_N']):+.2f}" for s in speeds)
+        print(f"| {name} | " + " | ".join(f"{r:.1f}" for r in red) + f" | {np.mean(red):.1f} ({worst:.1f}) | {shift} |")
+
+
+if __name__ == "__main__":
+    main()
