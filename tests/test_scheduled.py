@@ -57,7 +57,10 @@ def test_fit_on_a_built_env_runs_the_expert_bit_for_bit():
     built with the other expert's layout, the env is refused in one line."""
     from cpvt_train.benchmark import controller_options
 
-    v2 = make_controller("pretrained-line-v2", env_id=LINE)
+    from cpvt_agents.sb3 import SB3Controller
+
+    gain = json.loads(PRETRAINED_LINE.read_text())["experts"][0].get("online_gain")
+    v2 = SB3Controller(PRETRAINED_LINE_V2, online_gain=gain)  # the manifest's Re330-like expert
     env = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", **SHORT))
     reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
     ref = run_episode(env, v2.fit(env), 1_000_000, reset)
@@ -148,7 +151,12 @@ def test_benchmark_rows_are_the_experts(tmp_path):
 
     line_case = {"name": "short", "env": LINE, "env_kwargs": dict(line="realistic", **SHORT)}
     cat_case = {"name": "short_cat", "env": CAT, "env_kwargs": {"first_span": 4, "last_span": 4}}
-    for case, expert in ((line_case, "pretrained-line-v2"), (cat_case, "pretrained-line-v3")):
+    shipped = json.loads(PRETRAINED_LINE.read_text())
+    alone = tmp_path / "re330_expert_alone"
+    alone.mkdir()
+    (alone / "scheduled.json").write_text(json.dumps(dict(shipped, experts=[
+        dict(shipped["experts"][0], model=str(PRETRAINED_LINE_V2))])))  # with its online_gain, if any
+    for case, expert in ((line_case, str(alone)), (cat_case, "pretrained-line-v3")):
         seeds = [1_000_000]
         a, _ = benchmark_row("pretrained-line", case, 300.0, None, seeds, False, str(tmp_path))
         b, _ = benchmark_row(expert, case, 300.0, None, seeds, False, str(tmp_path))
