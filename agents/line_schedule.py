@@ -188,6 +188,7 @@ class AdaptiveLineSchedule(Controller):
                                      max_force_N=c0.max_force, lead_s=c0.lead_s, fill_unseen=c0.fill_unseen)
         _place_classes(ff, c0.class_centres_m, c0.span_index, c0._span_scale)
         ff.set_tables(tables, seen)
+        self._env_max = getattr(self.schedule, "_env_max", self.max_force)  # set by the schedule's fit
         return ff
 
     def reset(self) -> None:
@@ -197,8 +198,7 @@ class AdaptiveLineSchedule(Controller):
         if self._ff is None:
             self._ff = self._start(decode(obs, SPEED))
         self._ff.learn(obs)
-        env_max = getattr(self.schedule, "_env_max", self.max_force)
-        return np.array([min(1.0, max(-1.0, self._ff.command_N(obs) / env_max))], np.float32)
+        return np.array([min(1.0, max(-1.0, self._ff.command_N(obs) / self._env_max))], np.float32)
 
     def fit(self, env, seed: int = 0):
         """The schedule's :meth:`~LineFeedforwardSchedule.fit` (layout check, actuator limit);

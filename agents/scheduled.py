@@ -95,10 +95,7 @@ def design_catenary(env_id: str, env_kwargs: dict | None):
             cfgs, _ = line_mix(kw.get("line", _default(ActivePantographLineEnv, "line")), None)
         except ValueError as exc:
             raise InputError(str(exc)) from None
-        names = list(dict.fromkeys(catenary_name(c) for c in cfgs))
-        if len(names) > 1:
-            raise InputError(f"line: a scheduled controller runs on lines of one catenary; this line option mixes "
-                             f"{', '.join(names)}")
+        _one_catenary([catenary_name(c) for c in cfgs], "this line option")
         return cfgs[0]["_catenary"]
     from cpvt_env.envs.active_pantograph import ActivePantographEnv
 
@@ -112,12 +109,17 @@ def _built_catenary(env):
 
     u = env.unwrapped
     if is_line_env(u):
-        cats = list(u.catenaries)
-        if len(cats) > 1:
-            raise ValueError(f"line: a scheduled controller runs on lines of one catenary; this env's line option "
-                             f"mixes {', '.join(cats)}")
+        _one_catenary(list(u.catenaries), "this env's line option")
         return u.line_cfgs[0]["_catenary"]
     return u.cat_cfg
+
+
+def _one_catenary(names: list, where: str) -> None:
+    """Refuses, in one line, a line option whose lines run on more than one catenary."""
+    names = list(dict.fromkeys(names))
+    if len(names) > 1:
+        raise InputError(f"line: a scheduled controller runs on lines of one catenary; {where} mixes "
+                         f"{', '.join(names)}")
 
 
 MANIFEST_KEYS = {"kind", "feature", "experts", "description"}
@@ -173,7 +175,8 @@ def read_manifest(path: Path) -> list[dict]:
 
 class ScheduledController(Controller):
     """Experts keyed by catenary design (see the module docstring). ``manifest``: the path of a
-    ``scheduled.json``. The experts are :class:`~cpvt_agents.sb3.SB3Controller` (safe form only)."""
+    ``scheduled.json``. The experts are :class:`~cpvt_agents.sb3.SB3Controller` (safe form only);
+    ``features``: each expert's catenary non-uniformity (%), in the manifest's order."""
 
     name = "scheduled"
 
@@ -183,8 +186,7 @@ class ScheduledController(Controller):
 
         self.manifest = Path(manifest)
         self.label = label or str(self.manifest)
-        self.catenaries = []
-        self.experts = []
+        self.catenaries, self.experts, self.features = [], [], []
         for i, e in enumerate(read_manifest(self.manifest)):
             if not has_safe_form(e["model"]):
                 raise InputError(f"{self.label}: experts[{i}].model: no model in the safe form at {e['model']} "
@@ -195,8 +197,8 @@ class ScheduledController(Controller):
                 raise InputError(f"{self.label}: experts[{i}].catenary: {str(exc).splitlines()[0]}") from None
             if not math.isfinite(u):
                 raise InputError(f"{self.label}: experts[{i}].catenary: its elasticity non-uniformity is not finite")
-            if u in self.features():
-                j = self.features().index(u)
+            if u in self.features:
+                j = self.features.index(u)
                 raise InputError(f"{self.label}: experts[{i}].catenary {e['catenary']!r} has the non-uniformity of "
                                  f"experts[{j}] ({u:.2f} %): it would never be picked")
             try:
@@ -205,11 +207,8 @@ class ScheduledController(Controller):
                 raise InputError(f"{self.label}: experts[{i}]: {exc}") from None
             self.catenaries.append(e["catenary"])
             self.experts.append(expert)
+            self.features.append(u)
         self._active = None
-
-    def features(self) -> list[float]:
-        """Each expert's catenary non-uniformity (%), in the manifest's order."""
-        return [catenary_nonuniformity(c) for c in self.catenaries]
 
     def select(self, catenary) -> int:
         """The index of the expert for a catenary config (name, path or mapping): the nearest
@@ -217,7 +216,7 @@ class ScheduledController(Controller):
         u = catenary_nonuniformity(catenary)
         if not math.isfinite(u):
             raise InputError(f"{self.label}: the catenary's elasticity non-uniformity is not finite ({u!r})")
-        dist = [abs(u - f) for f in self.features()]
+        dist = [abs(u - f) for f in self.features]
         return dist.index(min(dist))
 
     def for_env(self, env_id: str, env_kwargs: dict | None = None) -> Controller:
