@@ -35,7 +35,7 @@ def test_bad_suites_are_one_line_errors(tmp_path, capsys):
         load_suite(_suite(tmp_path, track_classes=[1, 2]))
     assert main(["benchmark", "--controller", "pid", "--suite", "nope", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "unknown benchmark suite 'nope' (available: ideal, realistic, robustness, trailing)" in err and err.count("\n") == 1
+    assert "unknown benchmark suite 'nope' (available: catenaries, ideal, realistic, robustness, trailing)" in err and err.count("\n") == 1
 
 
 def test_training_on_a_test_seed_is_refused(tmp_path, capsys):

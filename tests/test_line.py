@@ -176,7 +176,7 @@ def test_ideal_fe_model_equals_en50318():
 
 
 @pytest.mark.skipif(not HAS_RE330, reason="configs/catenary/re330_like.yaml not there yet")
-@pytest.mark.parametrize("name", ["realistic", "re330_nominal"])
+@pytest.mark.parametrize("name", ["realistic", "re330_nominal", "re330_regular"])
 def test_bundled_lines_shape_find(name):
     """Every section of the bundled lines can be held by droppers in tension (the FE shape finding)."""
     import cpvt_env.catenary as catenary
@@ -187,6 +187,29 @@ def test_bundled_lines_shape_find(name):
     for sec in line.sections:
         cat = catenary.build_catenary_layout(sec, 1.0)
         assert cat.dropper_tension0.min() > 0
+
+
+@pytest.mark.skipif(not HAS_RE330, reason="configs/catenary/re330_like.yaml not there yet")
+def test_regular_line_spans_are_the_re330_like_catenary_spans():
+    """re330_regular: inside a section its spans are re330_like.yaml's (supports, droppers,
+    stitch wires and tensions), so the line env and the catenary env run one span design."""
+    from cpvt_env.catenary import layout_from_config
+
+    line = generate_line(load_line("re330_regular"), 0, 3_000.0)
+    cat = layout_from_config(load_config("catenary", "re330_like"))
+    sec = line.sections[0]
+    assert np.array_equal(sec.supports_m, np.arange(11) * 60.0) and np.array_equal(sec.supports_m, cat.supports_m)
+    inner = lambda x: x[(x > 60.0) & (x < 540.0)]  # noqa: E731  (away from the anchors)
+    assert np.allclose(inner(sec.droppers_m), inner(cat.droppers_m), rtol=0, atol=1e-9)
+    a = {st.support: st for st in sec.stitches}
+    for st in cat.stitches:
+        if 1 <= st.support <= 8:
+            b = a[st.support]
+            assert (b.start_m, b.end_m, b.tension_N) == (st.start_m, st.end_m, st.tension_N)
+            assert np.array_equal(b.droppers_m, st.droppers_m)
+    assert sec.contact_tension_N == cat.contact_tension_N and sec.messenger_tension_N == cat.messenger_tension_N
+    assert all(len(s.supports_m) == 11 for s in line.sections[:-1]) and len(line.overlaps) == len(line.sections) - 1
+    assert dict(generate_line(load_line("re330_regular"), 99, 3_000.0).to_json(), seed=0) == line.to_json()
 
 
 # ----------------------------------------------------------------------------- overlaps

@@ -66,7 +66,7 @@ def register(sub, commands: dict) -> None:
     b = sub.add_parser("benchmark", help="score a controller on a suite of held-out cases (configs/benchmark)")
     b.add_argument("--controller", required=True, help="a controller name or model path, as for evaluate")
     b.add_argument("--suite", required=True, help="suite NAME (configs/benchmark/NAME.yaml: ideal, realistic, "
-                   "robustness, trailing) or PATH")
+                   "robustness, trailing, catenaries) or PATH")
     b.add_argument("--seeds", default=None, metavar="A-B|A,B,..",
                    help="episode seeds instead of the suite's test seeds (1000000..); seeds in the training range "
                         "are scored but flagged")
