@@ -211,6 +211,66 @@ class AdaptiveLineSchedule(Controller):
         return {"span_length": True}
 
 
+BASES = ("schedule", "fitted")  # a line residual's base: its shipped schedule, or a table fitted on the env
+
+
+class FittedLineTable(Controller):
+    """A line residual's base fitted on the env it runs on: the line-indexed ILC table of the
+    ``feedforward`` baseline (:class:`LineFeedforwardController`, its defaults), fitted on the
+    env's own training lines at the env's one speed (``fit(env, seed)``: ``iterations`` episodes
+    from ``seed``), in place of the schedule's tables, which were fitted on the training run's
+    lines. With ``online_gain`` it keeps learning on-line, as ``feedforward-adaptive``.
+
+    ``predict`` gives the command as a fraction of ``units_N`` (the schedule's actuator limit,
+    the unit of the residual arithmetic), saturated at the env's actuator limit as the
+    baseline's; where the two limits are equal it is the baseline's command bit for bit."""
+
+    name = "feedforward-line-fitted"
+
+    def __init__(self, units_N: float, span_index: int, online_gain: float | None = None):
+        self.units, self.span_index, self.online_gain = float(units_N), int(span_index), online_gain
+        self.max_force = self.units
+        self._ff = None
+
+    def fit(self, env, seed: int = 0):
+        u = env.unwrapped
+        lo, hi = getattr(u, "speed_range", (None, None))
+        if lo is None or lo != hi:
+            raise ValueError(f"a residual base fitted on the env needs an env of one speed (speed_kmh a number), "
+                             f"got speed_kmh {getattr(u, 'speed_range', None)!r}; or use the base 'schedule' "
+                             "(e.g. pretrained-line-v2), which covers a range of speeds")
+        self.speed_kmh = float(lo)
+        self._ff = (LineFeedforwardController() if self.online_gain is None
+                    else AdaptiveLineFeedforward(online_gain=self.online_gain)).fit(env, seed)
+        if self._ff.span_index != self.span_index:
+            raise ValueError(f"the fitted table reads {SPAN_ELEMENT!r} at observation index {self._ff.span_index}, "
+                             f"the residual's schedule at {self.span_index}: build the env with the model's options")
+        self._env_max = float(self._ff.max_force)
+        return self
+
+    def reset(self) -> None:
+        self._speed_checked = False
+        if self._ff is not None:
+            self._ff.reset()
+
+    def predict(self, obs):
+        if self._ff is None:
+            raise RuntimeError("fit(env) first: the table is fitted on the env's training lines")
+        if not getattr(self, "_speed_checked", False):  # once per episode: a reset may set another speed
+            v = float(decode(obs, SPEED))
+            if abs(v - self.speed_kmh) > 1e-4 * self.speed_kmh:
+                raise ValueError(f"the residual base was fitted at {self.speed_kmh:g} km/h and this episode runs at "
+                                 f"{v:g} km/h: fit it on an env of the episode's speed")
+            self._speed_checked = True
+        a = self._ff.predict(obs)
+        if self._env_max == self.units:
+            return a
+        return np.array([float(a[0]) * self._env_max / self.units], np.float32)
+
+    def env_options(self) -> dict:
+        return {"span_length": True}
+
+
 def _place_classes(ctrl: LineFeedforwardController, centres, span_index: int, span_scale: float) -> None:
     """Gives ``ctrl`` the class centres (m) and the ``span_length`` element (index, scale) of
     fitted tables."""

@@ -45,12 +45,18 @@ class SB3Controller(Controller):
 
     ``online_gain`` (line schedules only; default none): the schedule keeps learning on-line
     under the policy, span by span, as ``feedforward-adaptive`` does
-    (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`); the policy is unchanged."""
+    (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`); the policy is unchanged.
+
+    ``base`` (line schedules only): ``"schedule"`` (default) keeps the shipped schedule's tables
+    under the policy; ``"fitted"`` fits, at :meth:`fit` on a line env of one speed, the
+    ``feedforward`` baseline's table on that env's training lines and runs the policy over it
+    (:class:`~cpvt_agents.line_schedule.FittedLineTable`; with ``online_gain`` it keeps learning
+    on-line). On a catenary env both refit the schedule there, as before."""
 
     name = "sb3"
 
     def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None,
-                 online_gain: float | None = None):
+                 online_gain: float | None = None, base: str = "schedule"):
         from .safe_model import has_safe_form, load_policy, stem_of
 
         self.path = Path(path)
@@ -59,6 +65,11 @@ class SB3Controller(Controller):
 
             online_gain = check_online_gain(online_gain)
         self.online_gain = online_gain
+        from .line_schedule import BASES
+
+        if base not in BASES:
+            raise InputError(f"base must be one of {', '.join(BASES)}, got {base!r}")
+        self.base = base
         self._zoo = Path(zoo_params) if zoo_params is not None else None
         stem = stem_of(self.path)
         if has_safe_form(self.path):
@@ -75,30 +86,36 @@ class SB3Controller(Controller):
         self.env_id = None  # the env it was trained on, where its run says so
         if self._zoo is not None:  # an rl-zoo3 run: env options from its config.yml / args.yml
             self.env_kwargs = zoo_env_kwargs(self._zoo)
-            if self.online_gain is not None:
-                raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
-            return
+        else:
+            self._read_run_config()
+        for what, given in (("online_gain", self.online_gain is not None), ("base 'fitted'", base == "fitted")):
+            if given and not hasattr(self.schedule, "span_index"):
+                raise ValueError(f"{self.path}: {what} needs a residual model over a line schedule")
+
+    def _read_run_config(self) -> None:
+        """The training run's ``config.yaml`` (beside the model, or in the run directory above
+        ``checkpoints/`` and ``eval/``): its env id and options (observation layout, actuator)
+        and, for a residual, the feedforward schedule beside it."""
         run_dir = self.path.parent
         if not (run_dir / "config.yaml").is_file() and run_dir.name in ("checkpoints", "eval"):
             run_dir = run_dir.parent
         cfg_path = run_dir / "config.yaml"
-        if cfg_path.is_file():  # the training run's env options (observation layout, actuator)
-            from cpvt_env.config import read_yaml_file
+        if not cfg_path.is_file():
+            return
+        from cpvt_env.config import read_yaml_file
 
-            cfg = read_yaml_file(cfg_path)
-            if not isinstance(cfg, dict):
-                raise InputError(f"{cfg_path}: not a training config (a mapping)")
-            self.env_kwargs = run_env_kwargs(cfg)  # its observation keeps the target it trained on
-            self.env_id = cfg.get("env_id")
-            if cfg.get("residual"):
-                from .line_schedule import load_schedule
+        cfg = read_yaml_file(cfg_path)
+        if not isinstance(cfg, dict):
+            raise InputError(f"{cfg_path}: not a training config (a mapping)")
+        self.env_kwargs = run_env_kwargs(cfg)  # its observation keeps the target it trained on
+        self.env_id = cfg.get("env_id")
+        if cfg.get("residual"):
+            from .line_schedule import load_schedule
 
-                sched = run_dir / "feedforward_schedule.npz"
-                if not sched.is_file():
-                    raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
-                self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
-        if self.online_gain is not None and not hasattr(self.schedule, "span_index"):
-            raise ValueError(f"{self.path}: online_gain needs a residual model over a line schedule")
+            sched = run_dir / "feedforward_schedule.npz"
+            if not sched.is_file():
+                raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
+            self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
 
     def _load_pickled(self, stem: Path, trust_pickle: bool) -> None:
         """The SB3 zip and the ``vecnormalize.pkl`` beside it: these unpickle, so only with
@@ -194,6 +211,11 @@ class SB3Controller(Controller):
                 sched = base
             sched.fit(env)
             sched._env_max = sched.max_force  # the residual arithmetic works in its units
+            if self.base == "fitted" and is_line_env(env):
+                from .line_schedule import FittedLineTable
+
+                self.schedule = FittedLineTable(sched.max_force, sched.span_index, self.online_gain).fit(env, seed)
+                return self
             if self.online_gain is not None:
                 from .line_schedule import AdaptiveLineSchedule
 

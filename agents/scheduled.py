@@ -10,7 +10,9 @@ A manifest (``scheduled.json``, JSON, no code) names the experts::
 ``catenary``: the catenary config (name or path) the expert is for; ``model``: its safe model
 files (``agents.safe_model``; a relative path is taken from the manifest's folder, never a pickle);
 optional ``online_gain``: the expert's line schedule keeps learning on-line under its policy
-(:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``).
+(:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``); optional
+``base``: ``"schedule"`` (default) or ``"fitted"``, the policy over the ``feedforward`` baseline's
+table fitted on the env's training lines at its speed (:class:`~cpvt_agents.sb3.SB3Controller`).
 
 The schedule variable is the design catenary's static-elasticity non-uniformity over a span,
 ``(max - min) / (max + min)`` in % (EN 50119's measure; :func:`cpvt_env.elasticity.elasticity`):
@@ -83,23 +85,47 @@ def design_catenary(env_id: str, env_kwargs: dict | None):
     the catenary of its ``line`` option (the line env, where absent its default line; or
     ``cpvt_env/ActivePantograph-v0`` given ``line``, which builds the line env), or its
     ``catenary`` option (catenary envs). A line option that mixes catenaries is refused."""
+    cats = env_catenaries(env_id, env_kwargs)
+    _one_catenary([_catenary_label(c) for c in cats], "this line option")
+    return cats[0]
+
+
+def env_catenaries(env_id: str, env_kwargs: dict | None) -> list:
+    """Every design catenary config the env ``gym.make(env_id, **env_kwargs)`` draws its
+    episodes from: the catenaries of its ``line`` option's lines (a mix gives several), or its
+    ``catenary`` option (catenary envs), in the option's order."""
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise InputError(f"env_kwargs must be a mapping of env options, got {type(env_kwargs).__name__}")
     kw = env_kwargs or {}
     if env_id not in ENV_IDS:
         raise InputError(f"env {env_id!r}: a scheduled controller runs on {', '.join(ENV_IDS)}")
     if env_id == LINE_ENV_ID or (env_id == ENV_IDS[1] and kw.get("line") is not None):
-        from cpvt_env.envs.line_env import ActivePantographLineEnv, catenary_name, line_mix
+        from cpvt_env.envs.line_env import ActivePantographLineEnv, line_mix
 
         try:
             cfgs, _ = line_mix(kw.get("line", _default(ActivePantographLineEnv, "line")), None)
         except ValueError as exc:
             raise InputError(str(exc)) from None
-        _one_catenary([catenary_name(c) for c in cfgs], "this line option")
-        return cfgs[0]["_catenary"]
+        return [c["_catenary"] for c in cfgs]
     from cpvt_env.envs.active_pantograph import ActivePantographEnv
 
-    return kw.get("catenary", _default(ActivePantographEnv, "catenary"))
+    return [kw.get("catenary", _default(ActivePantographEnv, "catenary"))]
+
+
+def _catenary_label(catenary) -> str:
+    """A catenary config's name (a loaded mapping's ``name``, or the name or path given)."""
+    return str(catenary.get("name", "<dict>")) if isinstance(catenary, dict) else str(catenary)
+
+
+def catenary_design(catenary) -> str:
+    """A catenary config (name, path or mapping) as its validated content without its name,
+    description and loader notes (``_`` keys): equal for two configs of one design, in JSON."""
+    from cpvt_env.config import load_config, validate_config
+
+    cfg = (validate_config("catenary", catenary, str(catenary.get("_source") or "catenary=<dict>"))
+           if isinstance(catenary, dict) else load_config("catenary", catenary))
+    return json.dumps({k: v for k, v in cfg.items() if k not in ("name", "description") and not k.startswith("_")},
+                      sort_keys=True, default=str)
 
 
 def _built_catenary(env):
@@ -123,7 +149,7 @@ def _one_catenary(names: list, where: str) -> None:
 
 
 MANIFEST_KEYS = {"kind", "feature", "experts", "description"}
-EXPERT_KEYS = {"catenary", "model", "online_gain"}
+EXPERT_KEYS = {"catenary", "model", "online_gain", "base"}
 
 
 def _relative_to(base: Path, value: str) -> Path:
@@ -132,10 +158,12 @@ def _relative_to(base: Path, value: str) -> Path:
 
 
 def read_manifest(path: Path) -> list[dict]:
-    """The experts of a ``scheduled.json``: each ``{"catenary", "model", "online_gain"}`` with
-    ``model`` (and a ``catenary`` given as a ``.yaml`` path) resolved from the manifest's folder,
-    ``online_gain`` None where not given; one-line :class:`InputError` on anything else."""
+    """The experts of a ``scheduled.json``: each ``{"catenary", "model", "online_gain", "base"}``
+    with ``model`` (and a ``catenary`` given as a ``.yaml`` path) resolved from the manifest's
+    folder, ``online_gain`` None and ``base`` "schedule" where not given; one-line
+    :class:`InputError` on anything else."""
     from .line_feedforward import check_online_gain
+    from .line_schedule import BASES
 
     try:
         data = json.loads(Path(path).read_text())
@@ -157,19 +185,22 @@ def read_manifest(path: Path) -> list[dict]:
         if (not isinstance(e, dict) or not {"catenary", "model"} <= set(e) <= EXPERT_KEYS
                 or not all(isinstance(e[k], str) and e[k] for k in ("catenary", "model"))):
             raise InputError(f"{path}: experts[{i}] must be {{\"catenary\": NAME, \"model\": PATH}} (two strings), "
-                             "optionally with \"online_gain\"")
+                             "optionally with \"online_gain\" and \"base\"")
         gain = e.get("online_gain")
         if gain is not None:
             try:
                 gain = check_online_gain(gain, f"experts[{i}].online_gain")
             except ValueError as exc:
                 raise InputError(f"{path}: {exc}") from None
+        base_kind = e.get("base", "schedule")
+        if base_kind not in BASES:
+            raise InputError(f"{path}: experts[{i}].base must be one of {', '.join(BASES)}, got {base_kind!r}")
         cat = e["catenary"]
         if Path(cat).suffix in (".yaml", ".yml"):
             cat = str(_relative_to(base, cat))
         if cat in [o["catenary"] for o in out]:
             raise InputError(f"{path}: experts[{i}].catenary {e['catenary']!r} is another expert's already")
-        out.append({"catenary": cat, "online_gain": gain, "model": _relative_to(base, e["model"])})
+        out.append({"catenary": cat, "online_gain": gain, "base": base_kind, "model": _relative_to(base, e["model"])})
     return out
 
 
@@ -202,9 +233,10 @@ class ScheduledController(Controller):
                 raise InputError(f"{self.label}: experts[{i}].catenary {e['catenary']!r} has the non-uniformity of "
                                  f"experts[{j}] ({u:.2f} %): it would never be picked")
             try:
-                expert = SB3Controller(e["model"], online_gain=e["online_gain"])
+                expert = SB3Controller(e["model"], online_gain=e["online_gain"], base=e["base"])
             except ValueError as exc:
                 raise InputError(f"{self.label}: experts[{i}]: {exc}") from None
+            _check_trained_on(expert, e["catenary"], f"{self.label}: experts[{i}]")
             self.catenaries.append(e["catenary"])
             self.experts.append(expert)
             self.features.append(u)
@@ -246,6 +278,21 @@ class ScheduledController(Controller):
         if self._active is None:
             raise RuntimeError(f"{self.label}: fit(env) first (it picks the expert for the env's catenary)")
         return self._active.predict(obs)
+
+
+def _check_trained_on(expert, catenary, where: str) -> None:
+    """Refuses, in one line, an expert listed for a catenary design its training run
+    (``config.yaml`` beside the model: env id and options) never drew an episode from."""
+    if expert.env_id is None:
+        raise InputError(f"{where}.model: no training config (config.yaml) beside {expert.path}: which catenary "
+                         "it was trained on cannot be checked")
+    try:
+        trained = env_catenaries(expert.env_id, expert.env_kwargs)
+    except InputError as exc:
+        raise InputError(f"{where}.model: its training env: {exc}") from None
+    if catenary_design(catenary) not in {catenary_design(c) for c in trained}:
+        names = ", ".join(dict.fromkeys(_catenary_label(c) for c in trained))
+        raise InputError(f"{where}: listed for catenary {catenary!r}, but its model was trained on {names} only")
 
 
 def _check_layout(expert, env, label: str) -> None:

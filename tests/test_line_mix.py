@@ -192,7 +192,7 @@ def test_sb3_controller_takes_the_member_of_its_env(toy_set, tmp_path):
     from cpvt_agents.sb3 import SB3Controller
 
     ctrl = SB3Controller.__new__(SB3Controller)
-    ctrl.path, ctrl.schedule, ctrl.scale, ctrl.online_gain = tmp_path / "m.zip", toy_set, 0.3, None
+    ctrl.path, ctrl.schedule, ctrl.scale, ctrl.online_gain, ctrl.base = tmp_path / "m.zip", toy_set, 0.3, None, "schedule"
     ctrl.fit(gym.make(LINE, **dict(SHORT, line="ideal")))
     assert ctrl.schedule is toy_set.member("en50318")
     ctrl.fit(gym.make(LINE, **dict(SHORT, line="realistic")))

@@ -59,9 +59,10 @@ def test_fit_on_a_built_env_runs_the_expert_bit_for_bit():
 
     from cpvt_agents.sb3 import SB3Controller
 
-    gain = json.loads(PRETRAINED_LINE.read_text())["experts"][0].get("online_gain")
-    v2 = SB3Controller(PRETRAINED_LINE_V2, online_gain=gain)  # the manifest's Re330-like expert
-    env = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", **SHORT))
+    entry = json.loads(PRETRAINED_LINE.read_text())["experts"][0]
+    v2 = SB3Controller(PRETRAINED_LINE_V2, online_gain=entry.get("online_gain"),
+                       base=entry.get("base", "schedule"))  # the manifest's Re330-like expert
+    env = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", speed_kmh=300.0, **SHORT))
     reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
     ref = run_episode(env, v2.fit(env), 1_000_000, reset)
     sched = make_controller("pretrained-line").fit(env)
@@ -138,10 +139,36 @@ def test_unselected_and_bad_inputs_are_refused_in_one_line(tmp_path):
     two = make_controller(str(mine))  # a catenary path is taken from the manifest's folder, as a model path
     assert two.catenaries[1] == str((mine / "cats" / "mine.yaml").resolve()) and two.select("en50318") == 1
     (mine / "scheduled.json").write_text(json.dumps(dict(good, experts=[
-        {"catenary": "en50318", "model": str(PRETRAINED_LINE_V2)},
+        {"catenary": "en50318", "model": str(PRETRAINED_LINE_V3)},
         {"catenary": "cats/mine.yaml", "model": str(PRETRAINED_LINE_V3)}])))
     with pytest.raises(InputError, match=r"experts\[1\].catenary .* non-uniformity of experts\[0\].*never be picked"):
         make_controller(str(mine))  # the same catenary under another name
+
+
+def test_an_expert_listed_for_a_catenary_it_never_trained_on_is_refused(tmp_path):
+    """v2 was trained on realistic (Re330-like) lines only: listed for EN 50318 it is refused;
+    v3 (a mix of Re330-like and EN 50318 lines) is accepted for either, and for a copy of
+    EN 50318 under another name; a model without its training config cannot be checked."""
+    good = json.loads(PRETRAINED_LINE.read_text())
+
+    def manifest(*experts):
+        (tmp_path / "scheduled.json").write_text(json.dumps(dict(good, experts=list(experts))))
+        return str(tmp_path)
+
+    with pytest.raises(InputError, match=r"experts\[0\]: listed for catenary 'en50318', but its model was "
+                                         r"trained on re330_like only") as err:
+        make_controller(manifest({"catenary": "en50318", "model": str(PRETRAINED_LINE_V2)}))
+    assert "\n" not in str(err.value)
+    (tmp_path / "copy.yaml").write_text((PRETRAINED_LINE.parents[2] / "configs" / "catenary" / "en50318.yaml")
+                                        .read_text().replace("name: en50318", "name: my_copy"))
+    for cat in ("re330_like", "copy.yaml"):
+        assert make_controller(manifest({"catenary": cat, "model": str(PRETRAINED_LINE_V3)})).experts
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for f in PRETRAINED_LINE_V2.parent.glob("model.*"):  # the safe form without config.yaml
+        (bare / f.name).write_bytes(f.read_bytes())
+    with pytest.raises(InputError, match=r"experts\[0\].model: no training config \(config.yaml\)"):
+        make_controller(manifest({"catenary": "re330_like", "model": str(bare / "model.policy.pt")}))
 
 
 def test_benchmark_rows_are_the_experts(tmp_path):
@@ -209,3 +236,58 @@ def test_an_adaptive_base_on_a_catenary_env_starts_from_the_refitted_table():
     zero = SB3Controller(PRETRAINED_LINE_V3, online_gain=0.0).fit(env, seed=1000)
     assert zero.schedule.schedule.controllers[0].fill_unseen
     np.testing.assert_allclose(run_episode(env, zero, 3)["command_N"], ref, rtol=0, atol=1e-6)
+
+
+def test_a_fitted_base_is_the_feedforward_baselines_table_under_the_policy(tmp_path):
+    """``base="fitted"``: on a line env of one speed the residual's base is the ``feedforward``
+    baseline's table fitted on that env's training lines (its command bit for bit), the policy
+    over it commands otherwise than over the shipped schedule, and with ``online_gain`` each
+    episode starts again from the fitted table. Refusals: an env of a speed range, an unknown
+    base, a model with no line schedule, a bad manifest entry."""
+    from cpvt_agents.line_feedforward import LineFeedforwardController
+    from cpvt_agents.registry import PRETRAINED
+    from cpvt_agents.sb3 import SB3Controller
+    from cpvt_train.benchmark import controller_options
+
+    probe = SB3Controller(PRETRAINED_LINE_V2)
+    kw = dict(controller_options(probe, LINE), line="re330_regular", episode_m=100.0, line_length_m=2000.0,
+              run_in_m=50.0)
+    env = gym.make(LINE, **kw, speed_kmh=300.0)
+    reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
+    fitted = SB3Controller(PRETRAINED_LINE_V2, base="fitted").fit(env, seed=1000)
+    ff = LineFeedforwardController().fit(env, seed=1000)
+    ep = run_episode(env, fitted, 1_000_000, reset)
+    ff_ep = run_episode(env, ff, 1_000_000, reset)
+    obs = [env.reset(seed=1_000_000, options=reset)[0]]
+    for a in np.asarray(ff_ep["command_N"]) / env.unwrapped.actuator["max_force_N"]:
+        o, *_ = env.step(np.array([a], np.float32))
+        obs.append(o)
+    for o in obs[::10]:
+        assert np.array_equal(fitted.schedule.predict(o), ff.predict(o))
+    shipped = run_episode(env, probe.fit(env), 1_000_000, reset)["command_N"]
+    assert not np.allclose(ep["command_N"], shipped, atol=1e-3)
+    learning = SB3Controller(PRETRAINED_LINE_V2, base="fitted", online_gain=0.1).fit(env, seed=1000)
+    a = run_episode(env, learning, 1_000_000, reset)["command_N"]
+    assert learning.schedule._ff.online_updates >= 1
+    assert np.array_equal(a, run_episode(env, learning, 1_000_000, reset)["command_N"])
+    learning.reset()
+    with pytest.raises(ValueError, match="fitted at 300 km/h and this episode runs at 250 km/h"):
+        run_episode(env, learning, 1_000_000, dict(reset, speed_kmh=250.0))
+    env.close()
+    ranged = gym.make(LINE, **kw, speed_kmh=(250.0, 300.0))
+    with pytest.raises(ValueError, match="needs an env of one speed"):
+        SB3Controller(PRETRAINED_LINE_V2, base="fitted").fit(ranged, seed=1000)
+    ranged.close()
+    with pytest.raises(InputError, match="base must be one of schedule, fitted, got 'table'"):
+        SB3Controller(PRETRAINED_LINE_V2, base="table")
+    with pytest.raises(ValueError, match="base 'fitted' needs a residual model over a line schedule"):
+        SB3Controller(PRETRAINED, base="fitted")
+    good = json.loads(PRETRAINED_LINE.read_text())
+    path = tmp_path / "m.json"
+    for bad in ("table", 1, None):
+        path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], base=bad)])))
+        with pytest.raises(InputError, match=r"experts\[0\].base must be one of schedule, fitted"):
+            read_manifest(path)
+    path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], model=str(PRETRAINED_LINE_V2),
+                                                        base="fitted")])))
+    assert ScheduledController(path).experts[0].base == "fitted"
