@@ -217,8 +217,8 @@ BASES = ("schedule", "fitted")  # a line residual's base: its shipped schedule, 
 class FittedLineTable(Controller):
     """A line residual's base fitted on the env it runs on: the line-indexed ILC table of the
     ``feedforward`` baseline (:class:`LineFeedforwardController`, its defaults), fitted on the
-    env's own training lines at the env's one speed (``fit(env, seed)``: ``iterations`` episodes
-    from ``seed``), in place of the schedule's tables, which were fitted on the training run's
+    env's own training lines at the env's one speed (``fit(env, seed)``: the baseline's 15
+    episodes from ``seed``), in place of the schedule's tables, which were fitted on the training run's
     lines. With ``online_gain`` it keeps learning on-line, as ``feedforward-adaptive``.
 
     ``predict`` gives the command as a fraction of ``units_N`` (the schedule's actuator limit,

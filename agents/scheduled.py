@@ -22,6 +22,10 @@ along a span (docs/control.md, "Why the policy costs points on the EN 50318 cate
 catenary gets the expert whose catenary's non-uniformity is nearest (the first on a tie); a
 catenary none of them was trained on gets the nearest one, which is an extrapolation.
 
+An expert must have been trained on lines (or a catenary env) of the catenary design it is listed
+for: its training run's ``config.yaml`` beside the model says which, and a model without one, or
+listed for another design, is refused at load.
+
 The expert has its own observation layout (env options), so the env must be built for it:
 :meth:`ScheduledController.for_env` (``make_controller(name, env_id=..., env_kwargs=...)``)
 returns the expert itself before the env is built, and then everything a user runs is that
@@ -119,13 +123,15 @@ def _catenary_label(catenary) -> str:
 
 def catenary_design(catenary) -> str:
     """A catenary config (name, path or mapping) as its validated content without its name,
-    description and loader notes (``_`` keys): equal for two configs of one design, in JSON."""
+    description, loader notes (``_`` keys) and number of spans (the model's length, not its
+    design): equal for two configs of one design, in JSON."""
     from cpvt_env.config import load_config, validate_config
 
     cfg = (validate_config("catenary", catenary, str(catenary.get("_source") or "catenary=<dict>"))
            if isinstance(catenary, dict) else load_config("catenary", catenary))
-    return json.dumps({k: v for k, v in cfg.items() if k not in ("name", "description") and not k.startswith("_")},
-                      sort_keys=True, default=str)
+    design = {k: v for k, v in cfg.items() if k not in ("name", "description") and not k.startswith("_")}
+    design["spans"] = {k: v for k, v in design.get("spans", {}).items() if k != "number"}
+    return json.dumps(design, sort_keys=True, default=str)
 
 
 def _built_catenary(env):
@@ -192,7 +198,7 @@ def read_manifest(path: Path) -> list[dict]:
                 gain = check_online_gain(gain, f"experts[{i}].online_gain")
             except ValueError as exc:
                 raise InputError(f"{path}: {exc}") from None
-        base_kind = e.get("base", "schedule")
+        base_kind = "schedule" if e.get("base") is None else e["base"]  # null: not given, as online_gain
         if base_kind not in BASES:
             raise InputError(f"{path}: experts[{i}].base must be one of {', '.join(BASES)}, got {base_kind!r}")
         cat = e["catenary"]
@@ -288,9 +294,10 @@ def _check_trained_on(expert, catenary, where: str) -> None:
                          "it was trained on cannot be checked")
     try:
         trained = env_catenaries(expert.env_id, expert.env_kwargs)
-    except InputError as exc:
-        raise InputError(f"{where}.model: its training env: {exc}") from None
-    if catenary_design(catenary) not in {catenary_design(c) for c in trained}:
+        designs = {catenary_design(c) for c in trained}
+    except (InputError, ValueError, OSError) as exc:  # a catenary config that does not load (ConfigError)
+        raise InputError(f"{where}.model: its training env's catenary: {str(exc).splitlines()[0]}") from None
+    if catenary_design(catenary) not in designs:
         names = ", ".join(dict.fromkeys(_catenary_label(c) for c in trained))
         raise InputError(f"{where}: listed for catenary {catenary!r}, but its model was trained on {names} only")
 

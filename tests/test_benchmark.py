@@ -22,7 +22,7 @@ def _suite(tmp_path, **case):
     return str(p)
 
 
-@pytest.mark.parametrize("name", ["ideal", "realistic", "robustness", "trailing"])
+@pytest.mark.parametrize("name", ["ideal", "realistic", "robustness", "trailing", "catenaries"])
 def test_shipped_suites_load(name):
     s = load_suite(name)
     assert s["name"] == name and s["cases"]

@@ -202,6 +202,7 @@ def test_regular_line_spans_are_the_re330_like_catenary_spans():
     inner = lambda x: x[(x > 60.0) & (x < 540.0)]  # noqa: E731  (away from the anchors)
     assert np.allclose(inner(sec.droppers_m), inner(cat.droppers_m), rtol=0, atol=1e-9)
     a = {st.support: st for st in sec.stitches}
+    assert len([st for st in cat.stitches if 1 <= st.support <= 8]) == 8  # a stitch wire at every inner support
     for st in cat.stitches:
         if 1 <= st.support <= 8:
             b = a[st.support]

@@ -169,6 +169,14 @@ def test_an_expert_listed_for_a_catenary_it_never_trained_on_is_refused(tmp_path
         (bare / f.name).write_bytes(f.read_bytes())
     with pytest.raises(InputError, match=r"experts\[0\].model: no training config \(config.yaml\)"):
         make_controller(manifest({"catenary": "re330_like", "model": str(bare / "model.policy.pt")}))
+    (bare / "config.yaml").write_text("env_id: cpvt_env/ActivePantograph-v0\nenv_kwargs: {catenary: no_such}\n")
+    with pytest.raises(InputError, match=r"experts\[0\].model: its training env's catenary: .*no_such") as err:
+        make_controller(manifest({"catenary": "re330_like", "model": str(bare / "model.policy.pt")}))
+    assert "\n" not in str(err.value)
+    longer = (PRETRAINED_LINE.parents[2] / "configs" / "catenary" / "re330_like.yaml").read_text()
+    assert "  number: 10 " in longer
+    (tmp_path / "longer.yaml").write_text(longer.replace("  number: 10 ", "  number: 20 "))
+    assert make_controller(manifest({"catenary": "longer.yaml", "model": str(PRETRAINED_LINE_V2)})).experts  # 20 spans
 
 
 def test_benchmark_rows_are_the_experts(tmp_path):
@@ -270,6 +278,17 @@ def test_a_fitted_base_is_the_feedforward_baselines_table_under_the_policy(tmp_p
     a = run_episode(env, learning, 1_000_000, reset)["command_N"]
     assert learning.schedule._ff.online_updates >= 1
     assert np.array_equal(a, run_episode(env, learning, 1_000_000, reset)["command_N"])
+    harsh = gym.make(LINE, **kw, speed_kmh=300.0, actuator="harsh")  # a 50 N limit under the schedule's 100 N
+    on_harsh = SB3Controller(PRETRAINED_LINE_V2, base="fitted").fit(harsh, seed=1000)
+    ff_harsh = LineFeedforwardController().fit(harsh, seed=1000)
+    limit = harsh.unwrapped.actuator["max_force_N"]
+    assert limit < on_harsh.schedule.units
+    o = harsh.reset(seed=1_000_000, options=reset)[0]
+    for _ in range(200):
+        np.testing.assert_allclose(on_harsh.schedule.predict(o) * on_harsh.schedule.units,
+                                   ff_harsh.predict(o) * limit, rtol=1e-6, atol=1e-4)  # the same N
+        o, *_ = harsh.step(ff_harsh.predict(o))
+    harsh.close()
     learning.reset()
     with pytest.raises(ValueError, match="fitted at 300 km/h and this episode runs at 250 km/h"):
         run_episode(env, learning, 1_000_000, dict(reset, speed_kmh=250.0))
@@ -284,10 +303,12 @@ def test_a_fitted_base_is_the_feedforward_baselines_table_under_the_policy(tmp_p
         SB3Controller(PRETRAINED, base="fitted")
     good = json.loads(PRETRAINED_LINE.read_text())
     path = tmp_path / "m.json"
-    for bad in ("table", 1, None):
+    for bad in ("table", 1, ["fitted"]):
         path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], base=bad)])))
         with pytest.raises(InputError, match=r"experts\[0\].base must be one of schedule, fitted"):
             read_manifest(path)
+    path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], base=None)])))
+    assert read_manifest(path)[0]["base"] == "schedule"  # null: not given, as online_gain
     path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], model=str(PRETRAINED_LINE_V2),
                                                         base="fitted")])))
     assert ScheduledController(path).experts[0].base == "fitted"
