@@ -1,14 +1,16 @@
 """Which base a line residual policy does best over: a probe on validation lines.
 
 Usage: python studies/residual_base.py [--model pretrained-line-v2] [--speeds 250,275,300,325]
-       [--seeds 700000-700004] [--out residual_base.json]
+       [--seeds 700000-700004] [--line realistic] [--out residual_base.json]
 
 The policy's weights stay as shipped; only the base under it changes: its schedule (as shipped,
 linear in speed between the grid's tables), the line-indexed table fitted at the row's speed on
 training lines (fit seed 1000, as the ``feedforward`` baseline), the same learning on-line
 (``online_gain`` 0.1, as ``feedforward-adaptive``), and the schedule's tables learning on-line
-(``SB3Controller(online_gain=0.1)``). Each base alone is scored too. The cases are the
-``realistic`` suite's (1 km after a 200 m run-in, default actuator). The line seeds must be of
+(``SB3Controller(online_gain=0.1)``); the fitted bases are ``SB3Controller(base="fitted")``.
+Each base alone is scored too. The cases are the ``realistic`` suite's (1 km after a 200 m
+run-in, default actuator) on the ``--line`` config (default ``realistic``; ``re330_regular``
+for the regular line of docs/control.md). The line seeds must be of
 the training range (default 700000-700004, lines no scorecard uses), so that a choice made
 here is not made on test lines. Prints a Markdown table (σ reduction against passive per speed,
 mean over the lines, worst row, mean shift) and writes the per-line figures as JSON.
@@ -17,10 +19,7 @@ mean over the lines, worst row, mean shift) and writes the per-line figures as J
 from __future__ import annotations
 
 import argparse
-import json
-import tempfile
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -29,9 +28,10 @@ import cpvt_env  # noqa: F401
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.base import Controller
 from cpvt_agents.evaluate_episode import run_episode
-from cpvt_agents.line_feedforward import AdaptiveLineFeedforward, LineFeedforwardController
 from cpvt_agents.sb3 import SB3Controller
+from cpvt_env.errors import InputError
 from cpvt_env.io import write_json
+from cpvt_env.line import load_line
 from cpvt_train.benchmark import check_training_seed, controller_options
 from cpvt_train.evaluate import FIT_SEED
 
@@ -52,38 +52,18 @@ class Alone(Controller):
         return self.base.predict(obs)
 
 
-class PolicyOver(Controller):
-    """A residual model's policy over another base (the model's arithmetic, the base's command)."""
-
-    def __init__(self, model: SB3Controller, base):
-        self.model, self.base = model, base
-
-    def reset(self):
-        self.base.reset()
-
-    def predict(self, obs):
-        self.model.schedule = self.base
-        return self.model.predict(obs)
-
-
-def _adaptive_copy(ff: LineFeedforwardController) -> AdaptiveLineFeedforward:
-    with tempfile.TemporaryDirectory() as d:
-        ff.save(Path(d) / "ff.npz")
-        return AdaptiveLineFeedforward.load(Path(d) / "ff.npz", online_gain=0.1)
-
-
 def controllers(model_name: str, env) -> dict:
     model = make_controller(model_name, env_id=LINE).fit(env, seed=FIT_SEED)
-    ff = LineFeedforwardController().fit(env, seed=FIT_SEED)
+    over_table = SB3Controller(model.path, base="fitted").fit(env, seed=FIT_SEED)
+    over_adaptive = SB3Controller(model.path, base="fitted", online_gain=0.1).fit(env, seed=FIT_SEED)
     adaptive_schedule = SB3Controller(model.path, online_gain=0.1).fit(env, seed=FIT_SEED)
-    return {
+    return {  # the bases alone are the fitted bases' own tables (one fit each; every episode resets them)
         "the schedule alone": Alone(model.schedule),
-        "the table at speed alone (feedforward)": Alone(ff),
-        "adaptive alone (feedforward-adaptive)": Alone(_adaptive_copy(ff)),
+        "the table at speed alone (feedforward)": Alone(over_table.schedule._ff),
+        "adaptive alone (feedforward-adaptive)": Alone(over_adaptive.schedule._ff),
         f"{model_name} over the schedule (shipped)": model,
-        f"{model_name} over the table at speed": PolicyOver(make_controller(model_name, env_id=LINE).fit(env), ff),
-        f"{model_name} over adaptive": PolicyOver(make_controller(model_name, env_id=LINE).fit(env),
-                                                  _adaptive_copy(ff)),
+        f"{model_name} over the table at speed": over_table,
+        f"{model_name} over adaptive": over_adaptive,
         f"{model_name} over the schedule, adaptive": adaptive_schedule,
     }
 
@@ -93,18 +73,24 @@ def main() -> None:
     ap.add_argument("--model", default="pretrained-line-v2")
     ap.add_argument("--speeds", default="250,275,300,325")
     ap.add_argument("--seeds", default="700000-700004")
+    ap.add_argument("--line", default="realistic", help="the line config of the case (configs/line/NAME.yaml)")
     ap.add_argument("--out", default="residual_base.json")
     args = ap.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
     a, _, b = args.seeds.partition("-")
     seeds = list(range(int(a), int(b or a) + 1))
-    for s in seeds:
-        check_training_seed(s, "--seeds")
+    try:  # a bad option: one line and exit 2, as the cpvt commands
+        for s in seeds:
+            check_training_seed(s, "--seeds")
+        load_line(args.line)
+    except (InputError, ValueError, OSError) as exc:
+        ap.error(str(exc).splitlines()[0])
+    case = dict(CASE, line=args.line)
     warnings.simplefilter("ignore")
     res: dict = {}
     for speed in speeds:
         probe = make_controller(args.model, env_id=LINE)
-        env = gym.make(LINE, **dict(controller_options(probe, LINE), **CASE, speed_kmh=speed))
+        env = gym.make(LINE, **dict(controller_options(probe, LINE), **case, speed_kmh=speed))
         reset = lambda s: {"line_seed": s, "speed_kmh": speed}  # noqa: E731
         pas = [run_episode(env, PassiveController(), s, reset(s))["metrics"] for s in seeds]
         for name, ctrl in controllers(args.model, env).items():
@@ -114,7 +100,8 @@ def main() -> None:
                 "mean_shift_N": [m["mean_N"] - p["mean_N"] for p, m in zip(pas, ms)],
                 "loss_pct": [m["loss_pct"] for m in ms], "min_N": [m["min_N"] for m in ms]}
         env.close()
-    write_json(args.out, {"model": args.model, "seeds": seeds, "speeds_kmh": speeds, "controllers": res})
+    write_json(args.out, {"model": args.model, "line": args.line, "seeds": seeds, "speeds_kmh": speeds,
+                          "controllers": res})
     print("| controller | " + " | ".join(f"{s:g}" for s in speeds) + " | mean (worst row) | mean shift N per speed |")
     print("|---|" + "---:|" * len(speeds) + "---|---|")
     for name, rows in res.items():
