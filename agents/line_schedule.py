@@ -227,10 +227,10 @@ class FittedLineTable(Controller):
 
     name = "feedforward-line-fitted"
 
-    def __init__(self, units_N: float, span_index: int, online_gain: float | None = None):
-        self.units, self.span_index, self.online_gain = float(units_N), int(span_index), online_gain
-        self.max_force = self.units
-        self._ff = None
+    def __init__(self, units_N: float, online_gain: float | None = None):
+        self.units, self.online_gain = float(units_N), online_gain
+        self.max_force = self.units  # what SB3Controller.predict scales the residual command by
+        self._ff, self._speed_checked = None, False
 
     def fit(self, env, seed: int = 0):
         u = env.unwrapped
@@ -242,9 +242,7 @@ class FittedLineTable(Controller):
         self.speed_kmh = float(lo)
         self._ff = (LineFeedforwardController() if self.online_gain is None
                     else AdaptiveLineFeedforward(online_gain=self.online_gain)).fit(env, seed)
-        if self._ff.span_index != self.span_index:
-            raise ValueError(f"the fitted table reads {SPAN_ELEMENT!r} at observation index {self._ff.span_index}, "
-                             f"the residual's schedule at {self.span_index}: build the env with the model's options")
+        self._speed_checked = False
         self._env_max = float(self._ff.max_force)
         return self
 
@@ -256,7 +254,7 @@ class FittedLineTable(Controller):
     def predict(self, obs):
         if self._ff is None:
             raise RuntimeError("fit(env) first: the table is fitted on the env's training lines")
-        if not getattr(self, "_speed_checked", False):  # once per episode: a reset may set another speed
+        if not self._speed_checked:  # once per episode: a reset may set another speed
             v = float(decode(obs, SPEED))
             if abs(v - self.speed_kmh) > 1e-4 * self.speed_kmh:
                 raise ValueError(f"the residual base was fitted at {self.speed_kmh:g} km/h and this episode runs at "

@@ -190,12 +190,11 @@ class SB3Controller(Controller):
         kept (:meth:`LineFeedforwardSchedule.refit`; a set of schedules refits its member for
         that catenary). On a line env a set gives the schedule of the env's catenary."""
         self._env_max = float(env.unwrapped.actuator["max_force_N"])
-        if self.schedule is not None and hasattr(self.schedule, "span_index"):
+        shipped = getattr(self, "_line_schedule", self.schedule)  # what a fit before may have replaced
+        if shipped is not None and hasattr(shipped, "span_index"):
             from .line_schedule import LineScheduleSet
 
-            if not hasattr(self, "_line_schedule"):
-                self._line_schedule = self.schedule  # the shipped one
-            base = self._line_schedule
+            self._line_schedule = base = shipped
             if not is_line_env(env):
                 sched = base.refit(env, seed)
             elif isinstance(base, LineScheduleSet):  # the tables of the env's catenary
@@ -214,7 +213,7 @@ class SB3Controller(Controller):
             if self.base == "fitted" and is_line_env(env):
                 from .line_schedule import FittedLineTable
 
-                self.schedule = FittedLineTable(sched.max_force, sched.span_index, self.online_gain).fit(env, seed)
+                self.schedule = FittedLineTable(sched.max_force, self.online_gain).fit(env, seed)
                 return self
             if self.online_gain is not None:
                 from .line_schedule import AdaptiveLineSchedule

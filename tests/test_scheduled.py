@@ -288,6 +288,9 @@ def test_a_fitted_base_is_the_feedforward_baselines_table_under_the_policy(tmp_p
         np.testing.assert_allclose(on_harsh.schedule.predict(o) * on_harsh.schedule.units,
                                    ff_harsh.predict(o) * limit, rtol=1e-6, atol=1e-4)  # the same N
         o, *_ = harsh.step(ff_harsh.predict(o))
+    fitted.fit(harsh, seed=1000)  # a second fit starts again from the shipped schedule, on this env
+    assert fitted.schedule._ff.max_force == limit
+    np.testing.assert_array_equal(fitted.schedule.predict(o), on_harsh.schedule.predict(o))
     harsh.close()
     learning.reset()
     with pytest.raises(ValueError, match="fitted at 300 km/h and this episode runs at 250 km/h"):
