@@ -20,6 +20,7 @@ import numpy as np
 from cpvt_env.envs.observation import FORCE_ERROR, PHASE_COS, PHASE_SIN, SPEED, decode
 
 from .base import Controller
+from .fit_cache import cached_fit
 
 
 
@@ -51,22 +52,38 @@ class FeedforwardController(Controller):
         self.max_force = u.actuator["max_force_N"]
         self.span_m = u.cat_cfg["spans"]["length_m"]
         self.lead_s = u.actuator["delay_s"] + u.actuator["lag_s"] + 0.5 * u.control_dt
-        self.table[:] = 0.0
-        self.history = []
+        fitted = cached_fit("feedforward", env, seed, self.fit_params(), lambda: self._ilc(env, seed),
+                            {"table": (self.bins,), "history": (self.iterations,)})
+        self.table = np.array(fitted["table"], float)
+        self.history = [float(v) for v in fitted["history"]]
+        return self
+
+    def fit_params(self) -> dict:
+        """Every setting :meth:`fit`'s ILC reads, those set from the env included (the key of
+        :mod:`cpvt_agents.fit_cache`)."""
+        return {"bins": self.bins, "gain": self.gain, "iterations": self.iterations, "smooth_bins": self.smooth,
+                "kp": self.kp, "max_force_N": self.max_force, "span_m": self.span_m, "lead_s": self.lead_s,
+                "methods": {"_phase": type(self)._phase.__qualname__}}  # the one method its ILC runs on self
+
+    def _ilc(self, env, seed: int) -> dict:
+        """The ILC passes of :meth:`fit` from a zero table: {"table", "history"} (commanded by this
+        class's ``predict``, as the cache's key assumes)."""
+        self.table = np.zeros(self.bins)
+        history = []
         for it in range(self.iterations):
             obs, _ = env.reset(seed=seed + it)
             err_sum = np.zeros(self.bins)
             cnt = np.zeros(self.bins)
             forces = []
             while True:
-                obs, _, term, trunc, info = env.step(self.predict(obs))
+                obs, _, term, trunc, info = env.step(FeedforwardController.predict(self, obs))
                 k = int(self._phase(obs) * self.bins) % self.bins
                 err_sum[k] += decode(obs, FORCE_ERROR)
                 cnt[k] += 1
                 forces.append(decode(obs, FORCE_ERROR))
                 if term or trunc:
                     break
-            self.history.append(float(np.std(forces)))
+            history.append(float(np.std(forces)))
             seen = cnt > 0
             self.table[seen] -= self.gain * err_sum[seen] / cnt[seen]
             if self.smooth > 1:
@@ -74,7 +91,7 @@ class FeedforwardController(Controller):
                 ext = np.concatenate([self.table[-self.smooth:], self.table, self.table[:self.smooth]])
                 self.table = np.convolve(ext, kern, mode="same")[self.smooth:-self.smooth]
             np.clip(self.table, -self.max_force, self.max_force, out=self.table)
-        return self
+        return {"table": self.table.copy(), "history": np.array(history, float)}
 
 
 class FeedforwardSchedule(Controller):

@@ -86,8 +86,12 @@ import numpy as np
 from cpvt_env.envs.observation import FORCE_ERROR, PHASE_COS, PHASE_SIN, SPEED, decode
 
 from .base import Controller
+from .fit_cache import cached_fit
 
 SPAN_ELEMENT = "span_length"
+# what LineFeedforwardController._ilc calls on self (its commands are LineFeedforwardController.predict)
+_ILC_METHODS = ("command_N", "_phase", "_class_of_obs", "_bin_of_obs", "span_class", "_update", "_smooth",
+                "_refresh_rows")
 
 
 def _design_classes(line_cfg: dict) -> tuple[np.ndarray, float]:
@@ -284,7 +288,32 @@ class LineFeedforwardController(Controller):
             self._set_classes(*_design_classes(u.line_cfg))
         else:
             self._set_classes(self._given_classes, 0.0)
-        self.history = []
+        fitted = cached_fit("line-feedforward", env, seed, self.fit_params(), lambda: self._ilc(env, seed),
+                            {"tables": self.tables.shape, "seen": self.seen.shape, "history": (self.iterations,)})
+        self.tables[:], self.seen[:] = fitted["tables"], fitted["seen"]
+        self.history = [float(v) for v in fitted["history"]]
+        self._refresh_rows()
+        self._fitted()
+        return self
+
+    def fit_params(self) -> dict:
+        """Every setting :meth:`fit`'s ILC reads, those set from the env included (the key of
+        :mod:`cpvt_agents.fit_cache`)."""
+        return {"bins": self.bins, "gain": self.gain, "iterations": self.iterations, "smooth_bins": self.smooth,
+                "kp": self.kp, "fill_unseen": self.fill_unseen, "max_force_N": self.max_force,
+                "lead_s": self.lead_s, "classes_m": self.classes_m.tolist(),
+                "class_centres_m": self.class_centres_m.tolist(), "class_halfwidth_m": self.class_halfwidth_m,
+                "span_index": self.span_index, "span_scale": self._span_scale,
+                # the methods the ILC runs, by where they are defined: a subclass that overrides one fits its own
+                "methods": {m: getattr(type(self), m).__qualname__ for m in _ILC_METHODS}}
+
+    def _ilc(self, env, seed: int) -> dict:
+        """The ILC passes of :meth:`fit` from zero tables: {"tables", "seen", "history"}. The
+        commands are this class's (``LineFeedforwardController.predict``), whatever a subclass
+        does on-line, so that a subclass fits the same tables."""
+        self.tables[:], self.seen[:] = 0.0, False
+        self._refresh_rows()
+        history = []
         n = len(self.classes_m)
         for it in range(self.iterations):
             obs, _ = env.reset(seed=seed + it)
@@ -300,11 +329,10 @@ class LineFeedforwardController(Controller):
                 errs.append(e)
                 if term or trunc:
                     break
-            self.history.append(float(np.std(errs)))
+            history.append(float(np.std(errs)))
             for c in range(n):
                 self._update(c, err_sum[c], cnt[c], self.gain)
-        self._fitted()
-        return self
+        return {"tables": self.tables.copy(), "seen": self.seen.copy(), "history": np.array(history, float)}
 
     def _fitted(self) -> None:
         """Hook: the tables are the fitted ones (after ``fit`` and ``load``)."""

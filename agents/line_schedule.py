@@ -64,12 +64,13 @@ class LineFeedforwardSchedule(Controller):
         the lead it was fitted with, the env's actuator's (until 2026-12-20 the lead was then
         replaced by the schedule's: with the harsh actuator, 32.5 ms fitted and 17.5 ms played,
         the table ran 1.25 m late at 300 km/h and the refitted table alone cut 10.7 %)."""
+        speed = _one_speed(env.unwrapped)
         c0 = self.controllers[0]
         ctrl = LineFeedforwardController(bins=c0.bins, iterations=iterations, classes_m=c0.class_centres_m,
                                          class_halfwidth_m=c0.class_halfwidth_m, max_force_N=c0.max_force,
                                          fill_unseen=True)  # the catenary env's fixed start: the same bins each pass
         ctrl.fit(env, seed=seed)  # its lead is this env's actuator's, the one the ILC fitted the table with
-        return LineFeedforwardSchedule([float(env.unwrapped.speed_kmh)], [ctrl])
+        return LineFeedforwardSchedule([speed], [ctrl])
 
     def _bracket(self, speed_kmh: float) -> tuple[int, float]:
         if speed_kmh != self._speed:  # constant over an episode: computed once
@@ -267,6 +268,22 @@ class FittedLineTable(Controller):
 
     def env_options(self) -> dict:
         return {"span_length": True}
+
+
+def _one_speed(u) -> float:
+    """The one speed (km/h) an env runs at, from its options (not from its last episode: a fit
+    read from :mod:`cpvt_agents.fit_cache` runs none): a line env's ``speed_range`` of one value,
+    a catenary env's ``speed_kmh`` number; a one-line ``ValueError`` for a speed range."""
+    lo, hi = getattr(u, "speed_range", (None, None))
+    if lo is not None and lo == hi:
+        return float(lo)
+    spec = getattr(u, "speed_spec", None)
+    if isinstance(spec, (tuple, list)) and len(spec) == 2 and spec[0] == spec[1]:
+        spec = spec[0]  # a range of one speed
+    if isinstance(spec, (int, float, np.number)) and not isinstance(spec, bool):
+        return float(spec)
+    raise ValueError(f"a refit of a line schedule fits one speed: build the env with speed_kmh a number, got "
+                     f"{getattr(u, 'speed_range', spec)!r}")
 
 
 def _place_classes(ctrl: LineFeedforwardController, centres, span_index: int, span_scale: float) -> None:

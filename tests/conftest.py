@@ -5,6 +5,15 @@ import pytest
 from cpvt_env.config import load_config
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _own_cache_home(tmp_path_factory):
+    """The commands' default cache ($XDG_CACHE_HOME/cpvt_env: passive runs, fits) in this test
+    session's own directory: tests neither read nor fill the user's cache."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("xdg_cache")))
+        yield
+
+
 @pytest.fixture(scope="session")
 def en_cat():
     return load_config("catenary", "en50318")

@@ -53,7 +53,7 @@ def test_scorecard_and_passive_cache(tmp_path):
     suite = _suite(tmp_path)
     cache = tmp_path / "cache"
     card, traces = benchmark("pid", suite, cache_dir=str(cache))
-    assert len(list(cache.glob("*.json"))) == 2  # two rows, one episode each
+    assert len(list((cache / "passive").glob("*.json"))) == 2  # two rows, one episode each
     fields = {"line", "line_seed", "speed_kmh", "track_class", "actuator", "pantograph", "episodes",
               "std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
               "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct"}
@@ -61,9 +61,9 @@ def test_scorecard_and_passive_cache(tmp_path):
         card["summary"]["std_reduction_pct"]["mean"]
     assert card["cases"][0]["seeds"] == [TEST_SEEDS.start] and not card["seeds_in_training_range"]
     assert card["cases"][0]["std_reduction_pct"] > 5.0 and traces
-    mtimes = sorted(p.stat().st_mtime_ns for p in cache.glob("*.json"))
+    mtimes = sorted(p.stat().st_mtime_ns for p in (cache / "passive").glob("*.json"))
     card0, _ = benchmark("passive", suite, cache_dir=str(cache))
-    assert sorted(p.stat().st_mtime_ns for p in cache.glob("*.json")) == mtimes  # read, not recomputed
+    assert sorted(p.stat().st_mtime_ns for p in (cache / "passive").glob("*.json")) == mtimes  # read, not recomputed
     assert [c["std_reduction_pct"] for c in card0["cases"]] == [0.0, 0.0]
     assert [c["passive_std_N"] for c in card0["cases"]] == [c["passive_std_N"] for c in card["cases"]]
     card2, _ = benchmark("passive", suite, seeds=[7], cache_dir=str(cache))
@@ -101,7 +101,7 @@ def test_line_suite_rows_per_line_and_cache(tmp_path):
     assert [r["line_seed"] for r in rows] == [TEST_SEEDS.start, TEST_SEEDS.start + 1]
     assert all(r["line"] == "realistic" and r["episodes"] == 1 for r in rows)
     assert rows[0]["passive_std_N"] != rows[1]["passive_std_N"]  # two different lines
-    assert len(list(cache.glob("*.json"))) == 2
+    assert len(list((cache / "passive").glob("*.json"))) == 2
     assert card["summary"]["by_speed"]["300"]["rows"] == 2
     assert traces[0]["line_seed"] == TEST_SEEDS.start and "overlaps_m" in traces[0]
     from cpvt_env.line import generate_line, load_line
@@ -156,3 +156,58 @@ def test_observation_options_leave_the_passive_physics(env_id, kw):
     assert np.array_equal(eps[0]["raw_force_N"], eps[1]["raw_force_N"]) and len(eps[0]["raw_force_N"]) > 100
     assert eps[0]["metrics"] == eps[1]["metrics"]
     assert passive_key(env_id, kw, 300.0, None, 1000) == passive_key(env_id, dict(kw, **obs_only), 300.0, None, 1000)
+
+
+def test_the_fits_of_a_suite_are_cached_and_shared(tmp_path, monkeypatch):
+    """A second benchmark reads the feedforward fits the first stored in the cache's fits/
+    (the same scorecard, no refit), and feedforward-adaptive shares the fit of feedforward."""
+    from cpvt_agents.line_feedforward import LineFeedforwardController
+
+    suite = _suite(tmp_path, env="cpvt_env/ActivePantographLine-v0", speeds_kmh=[300], env_kwargs=LINE_SHORT,
+                   episodes=1)
+    cache = tmp_path / "cache"
+    card, _ = benchmark("feedforward", suite, cache_dir=str(cache))
+    assert len(list((cache / "fits").glob("line-feedforward-*.npz"))) == 1
+
+    def refit(self, env, seed):
+        raise AssertionError("refitted")
+
+    monkeypatch.setattr(LineFeedforwardController, "_ilc", refit)
+    again, _ = benchmark("feedforward", suite, cache_dir=str(cache))
+    assert again["cases"] == card["cases"]
+    adaptive, _ = benchmark("feedforward-adaptive", suite, cache_dir=str(cache))
+    assert adaptive["cases"][0]["std_reduction_pct"] != card["cases"][0]["std_reduction_pct"]  # it learns on-line
+    with pytest.raises(AssertionError, match="refitted"):
+        benchmark("feedforward", suite, cache_dir=None)
+
+
+def test_a_catenary_row_from_cached_fits_is_the_row_fitted(tmp_path):
+    """On the catenary env a fit also fills the env's run-in cache, which a fit read from the
+    cache does not: the scorecard is the same either way (and without any cache)."""
+    suite = _suite(tmp_path, speeds_kmh=[300])
+    cache = tmp_path / "cache"
+    fitted, _ = benchmark("feedforward", suite, cache_dir=str(cache))
+    assert len(list((cache / "fits").glob("feedforward-*.npz"))) == 1
+    read, _ = benchmark("feedforward", suite, cache_dir=str(cache))
+    uncached, _ = benchmark("feedforward", suite, cache_dir=None)
+    assert fitted["cases"] == read["cases"] == uncached["cases"]
+    assert fitted["cases"][0]["std_reduction_pct"] > 20.0  # a fitted table, not zeros
+
+
+def test_cli_cache_options(tmp_path, capsys):
+    """cpvt evaluate stores its fit in --cache DIR/fits and reads it the second time (the same
+    rows); --cache with --no-cache is a one-line error, exit 2, for each command that has them."""
+    args = ["evaluate", "--controller", "feedforward", "--speeds", "300", "--env-kwargs",
+            json.dumps(SHORT), "--json", "--cache", str(tmp_path / "c")]
+    assert main(args + ["--out", str(tmp_path / "e1")]) == 0
+    first = json.loads(capsys.readouterr().out)
+    (entry,) = (tmp_path / "c" / "fits").glob("feedforward-*.npz")
+    mtime = entry.stat().st_mtime_ns
+    assert main(args + ["--out", str(tmp_path / "e2")]) == 0
+    assert json.loads(capsys.readouterr().out)["rows"] == first["rows"] and entry.stat().st_mtime_ns == mtime
+    for cmd in (["evaluate", "--controller", "pid"], ["benchmark", "--controller", "pid", "--suite", "ideal"],
+                ["train", "--config", "td3_activepantograph"]):
+        code = main(cmd + ["--cache", str(tmp_path / "c"), "--no-cache", "--out", str(tmp_path / "x")])
+        err = capsys.readouterr().err
+        assert code == 2 and "--cache and --no-cache: give one of the two" in err and err.count("\n") == 1, cmd
+    assert not (tmp_path / "x").exists()

@@ -237,6 +237,27 @@ def test_train_fits_and_saves_a_set_for_a_mix(tmp_path):
     assert len(got.member("re330_like").controllers[0].class_centres_m) == 5
 
 
+def test_a_second_training_reads_its_schedule_fits_from_the_cache(tmp_path, monkeypatch):
+    """fit_schedule with a cache: the second fit of the same config (another training seed, a
+    sweep) reads every speed's tables, the same schedule bit for bit, and fits nothing."""
+    from cpvt_agents.line_feedforward import LineFeedforwardController
+    from train.train import fit_schedule
+
+    cfg = {"env_id": LINE, "env_kwargs": dict(MIX, line_weights=[2, 1], speed_kmh=[250.0, 300.0]),
+           "residual": {"speeds_kmh": [250.0, 300.0], "fit_seed": 1000, "fit_iterations": 1}}
+    first = load_schedule(fit_schedule(cfg, tmp_path / "a.npz", progress=False, cache_dir=str(tmp_path / "c")))
+    assert len(list((tmp_path / "c" / "fits").glob("line-feedforward-*.npz"))) == 4  # 2 catenaries x 2 speeds
+
+    def refit(self, env, seed):
+        raise AssertionError("refitted")
+
+    monkeypatch.setattr(LineFeedforwardController, "_ilc", refit)
+    again = load_schedule(fit_schedule(cfg, tmp_path / "b.npz", progress=False, cache_dir=str(tmp_path / "c")))
+    for cat in ("re330_like", "en50318"):
+        for a, b in zip(first.member(cat).controllers, again.member(cat).controllers):
+            assert np.array_equal(a.tables, b.tables) and np.array_equal(a.seen, b.seen) and a.history == b.history
+
+
 def test_a_benchmark_case_names_one_line(tmp_path):
     from cpvt_env.errors import ConfigError
     from train.benchmark import load_suite

@@ -164,7 +164,7 @@ def test_sb3_learns_through_the_batched_adapter_with_residual(tmp_path, monkeypa
     from cpvt_train import train as tr
     from tests.test_residual import _toy_schedule
 
-    def fake_fit(cfg, path, progress=True):  # the toy schedule instead of a fit (tested elsewhere)
+    def fake_fit(cfg, path, progress=True, cache_dir=None):  # the toy schedule instead of a fit (tested elsewhere)
         _toy_schedule().save(path)
         return path
 

@@ -23,19 +23,23 @@ raw (unfiltered) σ of controller and passive, the minimum force, contact loss,
 the actuator force rms and its rms above 20 Hz, the share of control steps with
 the command at its limit.
 
-The passive episodes are cached by content (``--cache DIR``, default
-``$XDG_CACHE_HOME/cpvt_env/passive``): the key is a hash of the env id, the options
+The passive episodes are cached by content (in ``DIR/passive``; ``--cache DIR``, default
+``$XDG_CACHE_HOME/cpvt_env``): the key is a hash of the env id, the options
 that change the passive physics (not the observation, reward or actuator options:
 a zero command gives a zero actuator force whatever the lag), the fully resolved
 catenary, pantograph, simulation (and, on the CPVT model, vehicle and track)
-configs, the speed, class and seed, the package version and a hash of the
-physics package's sources; so a suite's passive runs are computed once, not once
-per controller, and never outlive a change of the simulator.
+configs, the speed, class and seed, the package version, the numerical libraries'
+versions (:func:`cpvt_env.fingerprint.runtime`) and a hash of the physics package's
+sources; so a suite's passive runs are computed once, not once per controller, and
+never outlive a change of the simulator. The feedforward fits (the ``feedforward``
+baselines, a line schedule's refit on a catenary env, a residual's base fitted on the
+line) are cached in ``DIR/fits`` by :mod:`cpvt_agents.fit_cache`: a suite's fits are
+done once, and shared by controllers whose rows build the same env and fit the same
+table (``feedforward`` and ``feedforward-adaptive``).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import warnings
@@ -48,6 +52,7 @@ import cpvt_env
 from cpvt_env import LINE_ENV_ID
 from cpvt_env.config import config_root, read_yaml_file
 from cpvt_env.errors import ConfigError, InputError
+from cpvt_env.fingerprint import content_hash, runtime
 from cpvt_env.io import csv_text, savefig, write_json, write_text
 
 TEST_SEEDS = range(1_000_000, 2_000_000)  # episode seeds reserved for scoring; training refuses them
@@ -168,27 +173,15 @@ def _case_options(case: dict) -> dict:
     return kw
 
 
-_CODE = None
-
-
 def _code_fingerprint() -> str:
     """Hash of the physics package's sources, so that a cached passive run never outlives a
-    change of the simulator (the version number alone is not bumped by every fix)."""
-    global _CODE
-    if _CODE is None:
-        h = hashlib.sha256()
-        root = Path(cpvt_env.__file__).parent
-        for f in sorted(root.rglob("*.py")):
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
-        # and the code that turns an episode into the cached figures
-        from cpvt_agents import evaluate_episode
-        from cpvt_train import evaluate
+    change of the simulator (the version number alone is not bumped by every fix), and of the
+    code that turns an episode into the cached figures."""
+    from cpvt_agents import evaluate_episode
+    from cpvt_env.fingerprint import package_files, source_digest
+    from cpvt_train import evaluate
 
-        for mod in (evaluate_episode, evaluate):
-            h.update(Path(mod.__file__).read_bytes())
-        _CODE = h.hexdigest()[:16]
-    return _CODE
+    return source_digest(package_files(cpvt_env) + [Path(evaluate_episode.__file__), Path(evaluate.__file__)])
 
 
 def _passive_env(env_id: str, kw: dict, speed: float, cls):
@@ -205,7 +198,7 @@ def _passive_env(env_id: str, kw: dict, speed: float, cls):
 def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
     u = env.unwrapped
     common = {"env": env_id, "pantograph": u.pan_cfg, "simulation": u.sim_cfg, "speed": speed, "seed": seed,
-              "version": cpvt_env.__version__, "code": _code_fingerprint()}
+              "version": cpvt_env.__version__, "code": _code_fingerprint(), "runtime": runtime()}
     if env_id == LINE_ENV_ID:  # the line by its content (tolerances, streams), not its name or where it was read
         model = {"options": {k: v for k, v in phys.items() if k != "line"}, "line_seed": seed,
                  "line": {k: v for k, v in u.line_cfg.items() if k != "_source"}}
@@ -217,8 +210,7 @@ def _key_of(env, env_id: str, phys: dict, speed: float, cls, seed: int) -> str:
             vt = {"vehicle": u.vehicle if isinstance(u.vehicle, dict) else load_config("vehicle", u.vehicle),
                   "track": u.track if isinstance(u.track, dict) else load_config("track", u.track)}
         model = {"options": phys, "catenary": u.cat_cfg, **vt, "class": cls}
-    blob = json.dumps(dict(common, **model), sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:32]
+    return content_hash(dict(common, **model))
 
 
 def passive_key(env_id: str, kw: dict, speed: float, cls, seed: int) -> str:
@@ -239,7 +231,7 @@ def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
     env, phys = _passive_env(env_id, kw, speed, cls)
     path = None
     if cache is not None:
-        path = cache / f"{_key_of(env, env_id, phys, speed, cls, seed)}.json"
+        path = cache / "passive" / f"{_key_of(env, env_id, phys, speed, cls, seed)}.json"
         if path.is_file():
             try:
                 fig = json.loads(path.read_text())
@@ -291,6 +283,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
 
     from cpvt_agents import make_controller
     from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_agents.fit_cache import fit_cache
     from cpvt_train.evaluate import FIT_SEED, _episode_figures
 
     cache = Path(cache_dir) if cache_dir else None
@@ -303,7 +296,8 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = gym.make(env_id, **row_kw)
-        ctrl = ctrl.fit(env, seed=FIT_SEED)
+        with fit_cache(cache / "fits" if cache is not None else None):
+            ctrl = ctrl.fit(env, seed=FIT_SEED)
         for i, s in enumerate(seeds):
             pas.append(_passive_episode(env_id, kw, speed, cls, s, cache))
             ep = run_episode(env, ctrl, s, _reset_options(env_id, s, speed))
@@ -424,5 +418,8 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
 
 
 def default_cache() -> str:
+    """The cache directory of ``cpvt benchmark``, ``evaluate`` and ``train`` unless ``--cache`` names
+    one: ``$XDG_CACHE_HOME/cpvt_env`` (``~/.cache/cpvt_env``); passive runs in its ``passive/``,
+    feedforward fits in its ``fits/``."""
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return str(Path(base) / "cpvt_env" / "passive")
+    return str(Path(base) / "cpvt_env")

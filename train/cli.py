@@ -13,6 +13,22 @@ from cpvt_env.errors import CpvtError, InputError
 ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0")
 
 
+def _add_cache(parser, what: str) -> None:
+    parser.add_argument("--cache", default=None, metavar="DIR",
+                        help=f"cache directory of {what}, read when done before and stored otherwise (passive runs "
+                             "in DIR/passive, fits in DIR/fits; default $XDG_CACHE_HOME/cpvt_env)")
+    parser.add_argument("--no-cache", action="store_true", help=f"recompute {what}, reading and storing nothing")
+
+
+def _cache_dir(args) -> str | None:
+    """The cache directory of ``--cache``/``--no-cache`` (None: no cache)."""
+    from cpvt_train.benchmark import default_cache
+
+    if args.no_cache and args.cache is not None:
+        raise InputError("--cache and --no-cache: give one of the two")
+    return None if args.no_cache else (args.cache or default_cache())
+
+
 def register(sub, commands: dict) -> None:
     """Adds the parsers of ``train`` and ``evaluate`` to ``sub`` and their handlers to ``commands``."""
     from cpvt_env.cli import NO_OUT_GUARD
@@ -31,6 +47,7 @@ def register(sub, commands: dict) -> None:
                    help="a training sweep: one run per seed in OUT/seed_N (OUT default runs/train), as local "
                         "processes (--jobs) or Ray tasks, then a summary table (OUT/sweep.json)")
     _add_parallel(t, "seeds of --seeds")
+    _add_cache(t, "a residual config's feedforward schedule fits")
 
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
@@ -60,6 +77,7 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--resume", action="store_true",
                    help="keep the rows an earlier run with the same settings completed in --out, run the rest")
     _add_parallel(e, "(speed, class) rows")
+    _add_cache(e, "the controller's feedforward fits")
     e.add_argument("--trust-pickle", action="store_true",
                    help="allow loading an SB3 .zip / vecnormalize.pkl without the safe form (pickles can run code)")
 
@@ -70,8 +88,7 @@ def register(sub, commands: dict) -> None:
     b.add_argument("--seeds", default=None, metavar="A-B|A,B,..",
                    help="episode seeds instead of the suite's test seeds (1000000..); seeds in the training range "
                         "are scored but flagged")
-    b.add_argument("--cache", default=None, help="passive-run cache directory (default $XDG_CACHE_HOME/cpvt_env/passive)")
-    b.add_argument("--no-cache", action="store_true", help="recompute the passive runs")
+    _add_cache(b, "the passive runs and the feedforward fits")
     b.add_argument("--out", default="runs/benchmark", help="output directory")
     b.add_argument("--json", action="store_true", help="print the scorecard JSON to stdout")
     b.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in --out")
@@ -98,10 +115,11 @@ def _seed_list(text: str) -> list[int]:
 
 
 def _cmd_benchmark(args) -> int:
-    from cpvt_train.benchmark import benchmark, default_cache, format_card, load_suite, write_card
+    from cpvt_train.benchmark import benchmark, format_card, load_suite, write_card
 
     if args.ray_address and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
+    cache = _cache_dir(args)
     suite = load_suite(args.suite)  # one-line errors before any work
     seeds = _seed_list(args.seeds) if args.seeds is not None else None
     from cpvt_agents import make_controller
@@ -120,7 +138,6 @@ def _cmd_benchmark(args) -> int:
                                where=(f"{args.suite}: env_kwargs/actuator", f"{args.suite}: speeds_kmh"))
         except InputError as exc:
             raise InputError(f"case {case['name']}: {exc}") from None
-    cache = None if args.no_cache else (args.cache or default_cache())
     try:
         card, traces = benchmark(args.controller, args.suite, seeds, args.trust_pickle, args.jobs, args.backend,
                                  args.ray_address, cache)
@@ -137,6 +154,7 @@ def _cmd_train(args) -> int:
 
     for s in (_seed_list(args.seeds) if args.seeds is not None else [args.seed or 0]):
         check_training_seed(s, "--seeds" if args.seeds is not None else "--seed")
+    cache = _cache_dir(args)
 
     if args.seeds is not None:
         from cpvt_train.sweep import sweep
@@ -144,12 +162,12 @@ def _cmd_train(args) -> int:
         if args.resume:
             raise InputError("--seeds: resume the runs one by one (--resume OUT/seed_N)")
         table = sweep(args.config, _seed_list(args.seeds), args.timesteps, args.out or "runs/train",
-                      args.overwrite, args.jobs, args.backend, args.ray_address)
+                      args.overwrite, args.jobs, args.backend, args.ray_address, cache)
         print(table)
         return EXIT_OK
 
     path = train(args.config, args.timesteps, args.seed, args.out, args.resume, progress=_progress_wanted(args),
-                 overwrite=args.overwrite)
+                 overwrite=args.overwrite, cache_dir=cache)
     print(f"wrote {path}")
     return EXIT_OK
 
@@ -159,6 +177,7 @@ def _cmd_evaluate(args) -> int:
 
     from cpvt_train.evaluate import evaluate, format_table, write
 
+    cache = _cache_dir(args)
     cpvt = "CPVT" in args.env
     if args.track_classes is not None and not cpvt:
         raise InputError(f"--track-classes: {args.env} has no track (use cpvt_env/ActivePantographCPVT-v0)")
@@ -190,7 +209,7 @@ def _cmd_evaluate(args) -> int:
         res, traces = evaluate(args.controller, args.env, list(args.speeds), classes,
                                args.episodes, args.seed, env_kwargs=env_kwargs, trust_pickle=args.trust_pickle,
                                jobs=args.jobs, backend=args.backend, ray_address=args.ray_address,
-                               resume_dir=args.out, resume=args.resume)
+                               resume_dir=args.out, resume=args.resume, cache_dir=cache)
     except (FileNotFoundError, ValueError) as exc:
         raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
     except GymError as exc:  # unknown environment id

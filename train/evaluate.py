@@ -65,12 +65,14 @@ def _spread(values) -> dict:
 
 
 def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes: int, seed: int,
-                 env_kwargs: dict, trust_pickle: bool, keep_trace: bool):
+                 env_kwargs: dict, trust_pickle: bool, keep_trace: bool, cache_dir: str | None = None):
     """One (speed, track class) row: the controller and passive on seeds ``seed .. seed+episodes-1``.
     Returns (row, per-episode rows, trace of the first episode or None). A task of the sweep:
-    its result depends on its arguments alone."""
+    its result depends on its arguments alone (``cache_dir``: the controller's fit is read from
+    ``cache_dir/fits`` when done before, bit for bit the fit; :mod:`cpvt_agents.fit_cache`)."""
     from cpvt_agents import PassiveController, make_controller
     from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_agents.fit_cache import fit_cache
 
     kw = dict(env_kwargs, speed_kmh=float(speed))
     if cls is not None:
@@ -79,7 +81,8 @@ def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
         env = gym.make(env_id, **kw)
-        ctrl = make_controller(controller_name, trust_pickle, env_id).fit(env, seed=FIT_SEED)
+        with fit_cache(Path(cache_dir) / "fits" if cache_dir is not None else None):
+            ctrl = make_controller(controller_name, trust_pickle, env_id).fit(env, seed=FIT_SEED)
         pas, con = [], []
         for e in range(episodes):
             ep_p = run_episode(env, PassiveController(), seed + e)
@@ -145,11 +148,12 @@ PARTIAL = "evaluation.partial.json"
 def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0", speeds=(200, 250, 300, 325),
              track_classes=(1, 3, 6), episodes: int = 1, seed: int = 0, env_kwargs: dict | None = None,
              trust_pickle: bool = False, jobs: int = 1, backend: str = "local", ray_address: str | None = None,
-             resume_dir=None, resume: bool = True) -> dict:
+             resume_dir=None, resume: bool = True, cache_dir: str | None = None) -> dict:
     """Every (speed, track class) row (see :func:`evaluate_row`), as tasks for
     :func:`cpvt_env.parallel.run_tasks`. With ``resume_dir``, rows completed by an earlier
     call with the same settings (``resume_dir/evaluation.partial.json``) are kept and
-    skipped; each finished row is added to that file at once."""
+    skipped; each finished row is added to that file at once. ``cache_dir``: the fits' cache
+    (:func:`evaluate_row`)."""
     import json
 
     from cpvt_agents import make_controller
@@ -178,7 +182,8 @@ def evaluate(controller_name: str, env_id: str = "cpvt_env/ActivePantograph-v0",
         if json.loads(json.dumps(old.get("settings"))) == json.loads(json.dumps(settings)):
             done = {k: tuple(v) for k, v in old["rows"].items()}
     todo = [(i, g) for i, g in enumerate(grid) if _row_key(*g) not in done]
-    tasks = [(controller_name, env_id, sp, c, episodes, seed, kw, trust_pickle, i == 0) for i, (sp, c) in todo]
+    tasks = [(controller_name, env_id, sp, c, episodes, seed, kw, trust_pickle, i == 0, cache_dir)
+             for i, (sp, c) in todo]
 
     def save(j, result):
         row, eps, _ = result

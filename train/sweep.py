@@ -15,10 +15,10 @@ COLS = ("eval/sigma_N", "eval/passive_sigma_N", "eval/sigma_reduction_pct", "eva
         "eval/actuator_rms_N", "eval/mean_reward")
 
 
-def _one(config: str, timesteps, seed: int, out: str, overwrite: bool) -> str:
+def _one(config: str, timesteps, seed: int, out: str, overwrite: bool, cache_dir: str | None = None) -> str:
     from .train import train
 
-    return str(train(config, timesteps, seed, out, None, progress=False, overwrite=overwrite))
+    return str(train(config, timesteps, seed, out, None, progress=False, overwrite=overwrite, cache_dir=cache_dir))
 
 
 def last_eval(run_dir: Path) -> dict:
@@ -32,12 +32,12 @@ def last_eval(run_dir: Path) -> dict:
 
 
 def sweep(config: str, seeds, timesteps, out: str, overwrite: bool, jobs: int, backend: str,
-          ray_address: str | None) -> str:
+          ray_address: str | None, cache_dir: str | None = None) -> str:
     from cpvt_env.parallel import run_tasks
 
     load_train_config(config)  # a bad config fails once, here, not in every worker
     out = Path(out)
-    tasks = [(config, timesteps, s, str(out / f"seed_{s}"), overwrite) for s in seeds]
+    tasks = [(config, timesteps, s, str(out / f"seed_{s}"), overwrite, cache_dir) for s in seeds]
     run_tasks(_one, tasks, jobs, backend, ray_address)
     rows = [{"seed": s, "run_dir": str(out / f"seed_{s}"), **last_eval(out / f"seed_{s}")} for s in seeds]
     write_json(out / "sweep.json", {"config": config, "rows": rows})

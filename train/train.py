@@ -72,10 +72,14 @@ def _batched_env_class(env_id: str):
 SCHEDULE_FILE = "feedforward_schedule.npz"
 
 
-def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
+def fit_schedule(cfg: dict, path: Path, progress: bool = True, cache_dir: str | None = None) -> Path:
     """Fit the ILC feedforward schedule a residual config asks for (seeds ``fit_seed``...,
-    never the training or evaluation seeds) and save it to ``path``."""
+    never the training or evaluation seeds) and save it to ``path``. With ``cache_dir`` each
+    speed's fit is read from ``cache_dir/fits`` when done before (:mod:`cpvt_agents.fit_cache`:
+    bit for bit the fit; the fit seed is the config's, so every seed of a sweep fits the same)."""
     import gymnasium as gym
+
+    from cpvt_agents.fit_cache import fit_cache
 
     from cpvt_agents.feedforward import FeedforwardSchedule
     from cpvt_agents.line_schedule import LineFeedforwardSchedule
@@ -101,10 +105,11 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True) -> Path:
         return schedule_cls.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kwargs), res["speeds_kmh"],
                                      seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
 
-    if cfg["env_id"] == LINE_ENV_ID and isinstance(kw.get("line"), (list, tuple)):
-        sched = _fit_schedule_set(kw, fit)
-    else:
-        sched = fit(kw)
+    with fit_cache(Path(cache_dir) / "fits" if cache_dir is not None else None):
+        if cfg["env_id"] == LINE_ENV_ID and isinstance(kw.get("line"), (list, tuple)):
+            sched = _fit_schedule_set(kw, fit)
+        else:
+            sched = fit(kw)
     with atomic_path(path, ".npz") as tmp:
         sched.save(tmp)
     return path
@@ -566,9 +571,11 @@ def _line_env_default(option: str):
 
 
 def train(config: str, timesteps: int | None = None, seed: int | None = None, out: str | None = None,
-          resume: str | None = None, progress: bool = True, overwrite: bool = False) -> Path:
+          resume: str | None = None, progress: bool = True, overwrite: bool = False,
+          cache_dir: str | None = None) -> Path:
     """Checks everything, then trains (see the module docstring); returns the final model's path.
-    ``seed`` defaults to 0, or with ``resume`` to the resumed run's seed (another one is refused)."""
+    ``seed`` defaults to 0, or with ``resume`` to the resumed run's seed (another one is refused).
+    ``cache_dir``: a residual config's schedule fits are cached there (:func:`fit_schedule`)."""
     cfg = load_train_config(config)
     src = cfg.get("_source", config)
     if cfg["env_id"] == LINE_ENV_ID:  # the run's config.yaml records the target it trains on, default or not
@@ -610,12 +617,13 @@ def train(config: str, timesteps: int | None = None, seed: int | None = None, ou
         # written before training, so checkpoints can be evaluated while the run goes on
         write_text(out_dir / "config.yaml", yaml.safe_dump({"config": config, **resolved}, sort_keys=False))
         lock.commit()  # from here on the directory holds this run (its checkpoints can be resumed)
-        return _train(cfg, src, out_dir, n_total, seed, stem, resume_dir, noise, progress)
+        return _train(cfg, src, out_dir, n_total, seed, stem, resume_dir, noise, progress, cache_dir)
     finally:
         lock.release()
 
 
-def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, noise, progress: bool) -> Path:
+def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, noise, progress: bool,
+           cache_dir: str | None = None) -> Path:
     import stable_baselines3 as sb3
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -632,7 +640,7 @@ def _train(cfg, src, out_dir: Path, n_total: int, seed: int, stem, resume_dir, n
                         tmp.write_bytes((resume_dir / SCHEDULE_FILE).read_bytes())
             else:
                 try:
-                    fit_schedule(cfg, schedule, progress)
+                    fit_schedule(cfg, schedule, progress, cache_dir)
                 except (ValueError, TypeError) as exc:  # a bad env option
                     raise ConfigError(f"{src}: env_kwargs: {exc}") from None
         eval_seed = seed + EVAL_SEED_OFFSET
