@@ -3,6 +3,8 @@ residual policies trained over a feedforward schedule (``agents.residual``)."""
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 import numpy as np
@@ -51,12 +53,17 @@ class SB3Controller(Controller):
     under the policy; ``"fitted"`` fits, at :meth:`fit` on a line env of one speed, the
     ``feedforward`` baseline's table on that env's training lines and runs the policy over it
     (:class:`~cpvt_agents.line_schedule.FittedLineTable`; with ``online_gain`` it keeps learning
-    on-line). On a catenary env both refit the schedule there, as before."""
+    on-line). On a catenary env both refit the schedule there, as before.
+
+    ``residual_gain`` (residual models only; default none: 1, as trained): the policy's
+    correction is multiplied by this factor at run time (the command ``u_ff + gain * scale *
+    residual``, clipped as in training); the policy is unchanged. A gain below 1 keeps less of
+    a correction learned over another base than the one the model runs over."""
 
     name = "sb3"
 
     def __init__(self, path: str | Path, trust_pickle: bool = False, zoo_params: str | Path | None = None,
-                 online_gain: float | None = None, base: str = "schedule"):
+                 online_gain: float | None = None, base: str = "schedule", residual_gain: float | None = None):
         from .safe_model import has_safe_form, load_policy, stem_of
 
         self.path = Path(path)
@@ -91,6 +98,13 @@ class SB3Controller(Controller):
         for what, given in (("online_gain", self.online_gain is not None), ("base 'fitted'", base == "fitted")):
             if given and not hasattr(self.schedule, "span_index"):
                 raise ValueError(f"{self.path}: {what} needs a residual model over a line schedule")
+        self.residual_gain = None
+        if residual_gain is not None:
+            self.residual_gain = check_residual_gain(residual_gain)
+            if self.schedule is None:
+                raise ValueError(f"{self.path}: residual_gain needs a residual model (a feedforward schedule under "
+                                 "the policy)")
+            self.scale *= self.residual_gain
 
     def _read_run_config(self) -> None:
         """The training run's ``config.yaml`` (beside the model, or in the run directory above
@@ -227,6 +241,18 @@ class SB3Controller(Controller):
         reset = getattr(self.schedule, "reset", None)  # a schedule set (before fit) holds no episode state
         if reset is not None:
             reset()
+
+
+def check_residual_gain(value, name: str = "residual_gain") -> float:
+    """``value`` as a residual gain: a finite number in (0, 2] (not a bool; 2: the residual
+    wrapper's largest scale); a one-line ``ValueError`` naming ``name`` otherwise."""
+    try:
+        gain = float(value) if not isinstance(value, (bool, str)) else math.nan
+    except (TypeError, ValueError, OverflowError):
+        gain = math.nan
+    if not (math.isfinite(gain) and 0 < gain <= 2):
+        raise ValueError(f"{name} must be a number in (0, 2], got {value!r}")
+    return gain
 
 
 class _Stats:

@@ -12,7 +12,9 @@ files (``agents.safe_model``; a relative path is taken from the manifest's folde
 optional ``online_gain``: the expert's line schedule keeps learning on-line under its policy
 (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``); optional
 ``base``: ``"schedule"`` (default) or ``"fitted"``, the policy over the ``feedforward`` baseline's
-table fitted on the env's training lines at its speed (:class:`~cpvt_agents.sb3.SB3Controller`).
+table fitted on the env's training lines at its speed (:class:`~cpvt_agents.sb3.SB3Controller`);
+optional ``residual_gain``: the factor on the policy's correction at run time (a number in (0, 2];
+default 1, as trained).
 
 The schedule variable is the design catenary's static-elasticity non-uniformity over a span,
 ``(max - min) / (max + min)`` in % (EN 50119's measure; :func:`cpvt_env.elasticity.elasticity`):
@@ -155,7 +157,7 @@ def _one_catenary(names: list, where: str) -> None:
 
 
 MANIFEST_KEYS = {"kind", "feature", "experts", "description"}
-EXPERT_KEYS = {"catenary", "model", "online_gain", "base"}
+EXPERT_KEYS = {"catenary", "model", "online_gain", "base", "residual_gain"}
 
 
 def _relative_to(base: Path, value: str) -> Path:
@@ -163,13 +165,26 @@ def _relative_to(base: Path, value: str) -> Path:
     return p if p.is_absolute() else (base / p).resolve()
 
 
+def _optional_gain(path, entry: dict, i: int, key: str, check):
+    """``entry[key]`` checked by ``check`` (None where not given or null); a one-line
+    :class:`InputError` naming the manifest and the entry otherwise."""
+    value = entry.get(key)
+    if value is None:
+        return None
+    try:
+        return check(value, f"experts[{i}].{key}")
+    except ValueError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
 def read_manifest(path: Path) -> list[dict]:
-    """The experts of a ``scheduled.json``: each ``{"catenary", "model", "online_gain", "base"}``
+    """The experts of a ``scheduled.json``: each ``{"catenary", "model", "online_gain", "base", "residual_gain"}``
     with ``model`` (and a ``catenary`` given as a ``.yaml`` path) resolved from the manifest's
-    folder, ``online_gain`` None and ``base`` "schedule" where not given; one-line
+    folder, ``online_gain`` and ``residual_gain`` None and ``base`` "schedule" where not given; one-line
     :class:`InputError` on anything else."""
     from .line_feedforward import check_online_gain
     from .line_schedule import BASES
+    from .sb3 import check_residual_gain
 
     try:
         data = json.loads(Path(path).read_text())
@@ -191,13 +206,9 @@ def read_manifest(path: Path) -> list[dict]:
         if (not isinstance(e, dict) or not {"catenary", "model"} <= set(e) <= EXPERT_KEYS
                 or not all(isinstance(e[k], str) and e[k] for k in ("catenary", "model"))):
             raise InputError(f"{path}: experts[{i}] must be {{\"catenary\": NAME, \"model\": PATH}} (two strings), "
-                             "optionally with \"online_gain\" and \"base\"")
-        gain = e.get("online_gain")
-        if gain is not None:
-            try:
-                gain = check_online_gain(gain, f"experts[{i}].online_gain")
-            except ValueError as exc:
-                raise InputError(f"{path}: {exc}") from None
+                             "optionally with \"online_gain\", \"base\" and \"residual_gain\"")
+        gain = _optional_gain(path, e, i, "online_gain", check_online_gain)
+        rgain = _optional_gain(path, e, i, "residual_gain", check_residual_gain)
         base_kind = "schedule" if e.get("base") is None else e["base"]  # null: not given, as online_gain
         if base_kind not in BASES:
             raise InputError(f"{path}: experts[{i}].base must be one of {', '.join(BASES)}, got {base_kind!r}")
@@ -206,7 +217,8 @@ def read_manifest(path: Path) -> list[dict]:
             cat = str(_relative_to(base, cat))
         if cat in [o["catenary"] for o in out]:
             raise InputError(f"{path}: experts[{i}].catenary {e['catenary']!r} is another expert's already")
-        out.append({"catenary": cat, "online_gain": gain, "base": base_kind, "model": _relative_to(base, e["model"])})
+        out.append({"catenary": cat, "online_gain": gain, "base": base_kind, "residual_gain": rgain,
+                    "model": _relative_to(base, e["model"])})
     return out
 
 
@@ -239,7 +251,8 @@ class ScheduledController(Controller):
                 raise InputError(f"{self.label}: experts[{i}].catenary {e['catenary']!r} has the non-uniformity of "
                                  f"experts[{j}] ({u:.2f} %): it would never be picked")
             try:
-                expert = SB3Controller(e["model"], online_gain=e["online_gain"], base=e["base"])
+                expert = SB3Controller(e["model"], online_gain=e["online_gain"], base=e["base"],
+                                       residual_gain=e["residual_gain"])
             except ValueError as exc:
                 raise InputError(f"{self.label}: experts[{i}]: {exc}") from None
             _check_trained_on(expert, e["catenary"], f"{self.label}: experts[{i}]")

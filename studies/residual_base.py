@@ -1,7 +1,7 @@
 """Which base a line residual policy does best over: a probe on validation lines.
 
 Usage: python studies/residual_base.py [--model pretrained-line-v2] [--speeds 250,275,300,325]
-       [--seeds 700000-700004] [--line realistic] [--out residual_base.json]
+       [--seeds 700000-700004] [--line realistic] [--residual-gains G1,G2,..] [--out residual_base.json]
 
 The policy's weights stay as shipped; only the base under it changes: its schedule (as shipped,
 linear in speed between the grid's tables), the line-indexed table fitted at the row's speed on
@@ -14,12 +14,18 @@ for the regular line of docs/control.md). The line seeds must be of
 the training range (default 700000-700004, lines no scorecard uses), so that a choice made
 here is not made on test lines. Prints a Markdown table (σ reduction against passive per speed,
 mean over the lines, worst row, mean shift) and writes the per-line figures as JSON.
+
+``--residual-gains``: instead, the policy over the fitted base learning on-line (the
+Re330-like expert of ``pretrained-line``) with its correction multiplied by each gain
+(``SB3Controller(residual_gain=g)``), and that base alone (gain 0). The fits are read from
+and stored in the commands' default cache (``$XDG_CACHE_HOME/cpvt_env/fits``).
 """
 
 from __future__ import annotations
 
 import argparse
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -28,11 +34,12 @@ import cpvt_env  # noqa: F401
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.base import Controller
 from cpvt_agents.evaluate_episode import run_episode
+from cpvt_agents.fit_cache import fit_cache
 from cpvt_agents.sb3 import SB3Controller
 from cpvt_env.errors import InputError
 from cpvt_env.io import write_json
 from cpvt_env.line import load_line
-from cpvt_train.benchmark import check_training_seed, controller_options
+from cpvt_train.benchmark import check_training_seed, controller_options, default_cache
 from cpvt_train.evaluate import FIT_SEED
 
 LINE = "cpvt_env/ActivePantographLine-v0"
@@ -68,12 +75,25 @@ def controllers(model_name: str, env) -> dict:
     }
 
 
+def gain_controllers(model_name: str, env, gains) -> dict:
+    """The policy over the fitted base learning on-line at each residual gain, and that base alone."""
+    out = {}
+    for g in gains:
+        ctrl = SB3Controller(make_controller(model_name, env_id=LINE).path, base="fitted", online_gain=0.1,
+                             residual_gain=g).fit(env, seed=FIT_SEED)
+        out.setdefault("adaptive alone (feedforward-adaptive)", Alone(ctrl.schedule._ff))
+        out[f"{model_name} over adaptive, residual_gain {g:g}"] = ctrl
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default="pretrained-line-v2")
     ap.add_argument("--speeds", default="250,275,300,325")
     ap.add_argument("--seeds", default="700000-700004")
     ap.add_argument("--line", default="realistic", help="the line config of the case (configs/line/NAME.yaml)")
+    ap.add_argument("--residual-gains", default=None, metavar="G1,G2,..",
+                    help="score the policy over the adaptive fitted base at these residual gains instead")
     ap.add_argument("--out", default="residual_base.json")
     args = ap.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
@@ -83,6 +103,16 @@ def main() -> None:
         for s in seeds:
             check_training_seed(s, "--seeds")
         load_line(args.line)
+        gains = None
+        if args.residual_gains is not None:
+            from cpvt_agents.sb3 import check_residual_gain
+
+            try:
+                values = [float(g) for g in args.residual_gains.split(",")]
+            except ValueError:
+                raise InputError(f"--residual-gains must be comma-separated numbers, got {args.residual_gains!r}") \
+                    from None
+            gains = [check_residual_gain(v, "--residual-gains") for v in values]
     except (InputError, ValueError, OSError) as exc:
         ap.error(str(exc).splitlines()[0])
     case = dict(CASE, line=args.line)
@@ -93,7 +123,9 @@ def main() -> None:
         env = gym.make(LINE, **dict(controller_options(probe, LINE), **case, speed_kmh=speed))
         reset = lambda s: {"line_seed": s, "speed_kmh": speed}  # noqa: E731
         pas = [run_episode(env, PassiveController(), s, reset(s))["metrics"] for s in seeds]
-        for name, ctrl in controllers(args.model, env).items():
+        with fit_cache(Path(default_cache()) / "fits"):
+            ctrls = gain_controllers(args.model, env, gains) if gains else controllers(args.model, env)
+        for name, ctrl in ctrls.items():
             ms = [run_episode(env, ctrl, s, reset(s))["metrics"] for s in seeds]
             res.setdefault(name, {})[speed] = {
                 "std_reduction_pct": [100 * (p["std_N"] - m["std_N"]) / p["std_N"] for p, m in zip(pas, ms)],

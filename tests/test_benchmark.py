@@ -211,3 +211,8 @@ def test_cli_cache_options(tmp_path, capsys):
         err = capsys.readouterr().err
         assert code == 2 and "--cache and --no-cache: give one of the two" in err and err.count("\n") == 1, cmd
     assert not (tmp_path / "x").exists()
+    (tmp_path / "f").write_text("a file")
+    for bad, msg in ((str(tmp_path / "f"), "exists and is not a directory"), ("", "--cache: give a directory")):
+        code = main(["evaluate", "--controller", "pid", "--cache", bad, "--out", str(tmp_path / "x")])
+        err = capsys.readouterr().err
+        assert code == 2 and msg in err and err.count("\n") == 1, bad

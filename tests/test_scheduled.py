@@ -60,8 +60,8 @@ def test_fit_on_a_built_env_runs_the_expert_bit_for_bit():
     from cpvt_agents.sb3 import SB3Controller
 
     entry = json.loads(PRETRAINED_LINE.read_text())["experts"][0]
-    v2 = SB3Controller(PRETRAINED_LINE_V2, online_gain=entry.get("online_gain"),
-                       base=entry.get("base", "schedule"))  # the manifest's Re330-like expert
+    v2 = SB3Controller(PRETRAINED_LINE_V2, online_gain=entry.get("online_gain"), base=entry.get("base", "schedule"),
+                       residual_gain=entry.get("residual_gain"))  # the manifest's Re330-like expert
     env = gym.make(LINE, **dict(controller_options(v2, LINE), line="realistic", speed_kmh=300.0, **SHORT))
     reset = {"line_seed": 1_000_000, "speed_kmh": 300.0}
     ref = run_episode(env, v2.fit(env), 1_000_000, reset)
@@ -315,3 +315,40 @@ def test_a_fitted_base_is_the_feedforward_baselines_table_under_the_policy(tmp_p
     path.write_text(json.dumps(dict(good, experts=[dict(good["experts"][0], model=str(PRETRAINED_LINE_V2),
                                                         base="fitted")])))
     assert ScheduledController(path).experts[0].base == "fitted"
+
+
+def test_residual_gain_scales_the_policys_correction(tmp_path):
+    """residual_gain g: the command is u_ff + g * scale * residual (the same policy, the same
+    base), so where nothing clips the correction over the base is g times the trained one;
+    bad gains are one-line errors, in the constructor and in a manifest."""
+    from cpvt_agents.sb3 import SB3Controller
+    from cpvt_train.benchmark import controller_options
+
+    full, half = SB3Controller(PRETRAINED_LINE_V2), SB3Controller(PRETRAINED_LINE_V2, residual_gain=0.5)
+    assert half.scale == 0.5 * full.scale and full.residual_gain is None and half.residual_gain == 0.5
+    env = gym.make(LINE, **dict(controller_options(full, LINE), speed_kmh=300.0, **SHORT))
+    full.fit(env), half.fit(env)
+    obs, _ = env.reset(seed=0)
+    checked = 0
+    for _ in range(60):
+        u_ff = float(full.schedule.predict(np.asarray(obs, np.float32))[0])
+        a1, a5 = float(full.predict(obs)[0]), float(half.predict(obs)[0])
+        if max(abs(a1), abs(a5)) < 0.99:
+            assert a5 - u_ff == pytest.approx(0.5 * (a1 - u_ff), abs=1e-6)
+            checked += 1
+        obs, _, term, trunc, _ = env.step(np.array([a1], np.float32))
+        if term or trunc:
+            break
+    assert checked > 30
+    env.close()
+    for bad in (0, -0.5, 2.5, float("nan"), True, "0.5"):
+        with pytest.raises(ValueError, match=r"residual_gain must be a number in \(0, 2\]") as exc:
+            SB3Controller(PRETRAINED_LINE_V2, residual_gain=bad)
+        assert "\n" not in str(exc.value)
+    shipped = json.loads(PRETRAINED_LINE.read_text())
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "scheduled.json").write_text(json.dumps(dict(shipped, experts=[
+        dict(shipped["experts"][0], model=str(PRETRAINED_LINE_V2), residual_gain=0.0)])))
+    with pytest.raises(InputError, match=r"experts\[0\]\.residual_gain must be a number in \(0, 2\], got 0\.0"):
+        read_manifest(bad / "scheduled.json")

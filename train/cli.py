@@ -21,12 +21,25 @@ def _add_cache(parser, what: str) -> None:
 
 
 def _cache_dir(args) -> str | None:
-    """The cache directory of ``--cache``/``--no-cache`` (None: no cache)."""
+    """The cache directory of ``--cache``/``--no-cache`` (None: no cache), checked to be
+    writable: a one-line error for a given one; the default one, if it cannot be written,
+    with a warning instead (the command runs without a cache)."""
+    from cpvt_env.io import check_writable_dir
     from cpvt_train.benchmark import default_cache
 
     if args.no_cache and args.cache is not None:
         raise InputError("--cache and --no-cache: give one of the two")
-    return None if args.no_cache else (args.cache or default_cache())
+    if args.no_cache:
+        return None
+    if args.cache is not None:
+        if not str(args.cache).strip():
+            raise InputError("--cache: give a directory (or --no-cache)")
+        return str(check_writable_dir(args.cache, "--cache"))
+    try:
+        return str(check_writable_dir(default_cache(), "cache"))
+    except InputError as exc:
+        warnings.warn(f"{exc}; running without a cache (--cache DIR names another)", RuntimeWarning, stacklevel=2)
+        return None
 
 
 def register(sub, commands: dict) -> None:
