@@ -72,6 +72,7 @@ class SB3Controller(Controller):
 
             online_gain = check_online_gain(online_gain)
         self.online_gain = online_gain
+        self.residual_gain = None if residual_gain is None else check_residual_gain(residual_gain)  # before loading
         from .line_schedule import BASES
 
         if base not in BASES:
@@ -98,9 +99,7 @@ class SB3Controller(Controller):
         for what, given in (("online_gain", self.online_gain is not None), ("base 'fitted'", base == "fitted")):
             if given and not hasattr(self.schedule, "span_index"):
                 raise ValueError(f"{self.path}: {what} needs a residual model over a line schedule")
-        self.residual_gain = None
-        if residual_gain is not None:
-            self.residual_gain = check_residual_gain(residual_gain)
+        if self.residual_gain is not None:
             if self.schedule is None:
                 raise ValueError(f"{self.path}: residual_gain needs a residual model (a feedforward schedule under "
                                  "the policy)")
@@ -244,8 +243,9 @@ class SB3Controller(Controller):
 
 
 def check_residual_gain(value, name: str = "residual_gain") -> float:
-    """``value`` as a residual gain: a finite number in (0, 2] (not a bool; 2: the residual
-    wrapper's largest scale); a one-line ``ValueError`` naming ``name`` otherwise."""
+    """``value`` as a residual gain: a finite number in (0, 2] (not a bool; assumption: up to
+    twice the trained correction, a bound and not a tested range); a one-line ``ValueError``
+    naming ``name`` otherwise."""
     try:
         gain = float(value) if not isinstance(value, (bool, str)) else math.nan
     except (TypeError, ValueError, OverflowError):

@@ -17,8 +17,10 @@ mean over the lines, worst row, mean shift) and writes the per-line figures as J
 
 ``--residual-gains``: instead, the policy over the fitted base learning on-line (the
 Re330-like expert of ``pretrained-line``) with its correction multiplied by each gain
-(``SB3Controller(residual_gain=g)``), and that base alone (gain 0). The fits are read from
-and stored in the commands' default cache (``$XDG_CACHE_HOME/cpvt_env/fits``).
+(``SB3Controller(residual_gain=g)``), and that base alone (gain 0).
+
+In both modes the fits are read from and stored in the commands' default cache
+(``$XDG_CACHE_HOME/cpvt_env/fits``).
 """
 
 from __future__ import annotations

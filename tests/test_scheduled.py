@@ -352,3 +352,19 @@ def test_residual_gain_scales_the_policys_correction(tmp_path):
         dict(shipped["experts"][0], model=str(PRETRAINED_LINE_V2), residual_gain=0.0)])))
     with pytest.raises(InputError, match=r"experts\[0\]\.residual_gain must be a number in \(0, 2\], got 0\.0"):
         read_manifest(bad / "scheduled.json")
+
+
+@pytest.mark.parametrize("gains, msg", [("0.5,x", "must be comma-separated numbers"),
+                                        ("1,3", r"must be a number in \(0, 2\]")])
+def test_the_residual_gain_study_refuses_bad_gains_in_one_line(gains, msg, tmp_path):
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, str(root / "studies" / "residual_base.py"), "--residual-gains", gains,
+                        "--out", str(tmp_path / "o.json")], capture_output=True, text=True, cwd=root)
+    last = r.stderr.strip().splitlines()[-1]
+    assert r.returncode == 2 and re.search(msg, last) and last.startswith("residual_base.py: error: --residual-gains")
+    assert not (tmp_path / "o.json").exists()
