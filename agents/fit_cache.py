@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 _DIR: contextvars.ContextVar = contextvars.ContextVar("cpvt_fit_cache", default=None)
+FITS = "fits"  # the fits' folder in a command's cache directory (the passive runs are in its passive/)
 
 
 @contextlib.contextmanager
@@ -57,6 +58,12 @@ def fit_cache(directory):
         yield
     finally:
         _DIR.reset(token)
+
+
+def fit_cache_in(cache_dir):
+    """The ``fit_cache`` block of a command's cache directory (``--cache DIR``): its ``fits/``;
+    ``None``: no cache."""
+    return fit_cache(None if cache_dir is None else Path(cache_dir) / FITS)
 
 
 def active_dir() -> Path | None:
@@ -94,8 +101,7 @@ def cached_fit(kind: str, env, seed: int, params: dict, compute, shapes: dict) -
         try:
             with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as d:
                 arrays = {name: np.array(d[name]) for name in shapes}
-            if all(arrays[n].shape == tuple(s) and np.all(np.isfinite(arrays[n])) for n, s in shapes.items()
-                   if s is not None):
+            if all(arrays[n].shape == tuple(s) and np.all(np.isfinite(arrays[n])) for n, s in shapes.items()):
                 return arrays
         except Exception:  # noqa: BLE001 - a damaged or foreign entry is refitted
             pass

@@ -385,13 +385,19 @@ class LineFeedforwardController(Controller):
         return ctrl
 
 
+def number_or_nan(value) -> float:
+    """``value`` as a float, or NaN where it is not a number (a bool, a string, an integer beyond
+    a float, anything else): what the gain checks test for finiteness and range."""
+    try:
+        return float(value) if not isinstance(value, (bool, str)) else math.nan
+    except (TypeError, ValueError, OverflowError):
+        return math.nan
+
+
 def check_online_gain(value, name: str = "online_gain") -> float:
     """``value`` as an on-line ILC gain: a finite non-negative number (not a bool); a one-line
     ``ValueError`` naming ``name`` otherwise."""
-    try:
-        gain = float(value) if not isinstance(value, (bool, str)) else math.nan
-    except (TypeError, ValueError, OverflowError):  # not a number, or an integer beyond a float
-        gain = math.nan
+    gain = number_or_nan(value)
     if not math.isfinite(gain) or gain < 0:
         raise ValueError(f"{name} must be a non-negative number, got {value!r}")
     return gain

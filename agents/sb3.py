@@ -246,10 +246,9 @@ def check_residual_gain(value, name: str = "residual_gain") -> float:
     """``value`` as a residual gain: a finite number in (0, 2] (not a bool; assumption: up to
     twice the trained correction, a bound and not a tested range); a one-line ``ValueError``
     naming ``name`` otherwise."""
-    try:
-        gain = float(value) if not isinstance(value, (bool, str)) else math.nan
-    except (TypeError, ValueError, OverflowError):
-        gain = math.nan
+    from .line_feedforward import number_or_nan
+
+    gain = number_or_nan(value)
     if not (math.isfinite(gain) and 0 < gain <= 2):
         raise ValueError(f"{name} must be a number in (0, 2], got {value!r}")
     return gain

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -36,7 +35,7 @@ import cpvt_env  # noqa: F401
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.base import Controller
 from cpvt_agents.evaluate_episode import run_episode
-from cpvt_agents.fit_cache import fit_cache
+from cpvt_agents.fit_cache import fit_cache_in
 from cpvt_agents.sb3 import SB3Controller
 from cpvt_env.errors import InputError
 from cpvt_env.io import write_json
@@ -125,7 +124,7 @@ def main() -> None:
         env = gym.make(LINE, **dict(controller_options(probe, LINE), **case, speed_kmh=speed))
         reset = lambda s: {"line_seed": s, "speed_kmh": speed}  # noqa: E731
         pas = [run_episode(env, PassiveController(), s, reset(s))["metrics"] for s in seeds]
-        with fit_cache(Path(default_cache()) / "fits"):
+        with fit_cache_in(default_cache()):
             ctrls = gain_controllers(args.model, env, gains) if gains else controllers(args.model, env)
         for name, ctrl in ctrls.items():
             ms = [run_episode(env, ctrl, s, reset(s))["metrics"] for s in seeds]

@@ -283,7 +283,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
 
     from cpvt_agents import make_controller
     from cpvt_agents.evaluate_episode import run_episode
-    from cpvt_agents.fit_cache import fit_cache
+    from cpvt_agents.fit_cache import fit_cache_in
     from cpvt_train.evaluate import FIT_SEED, _episode_figures
 
     cache = Path(cache_dir) if cache_dir else None
@@ -296,7 +296,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = gym.make(env_id, **row_kw)
-        with fit_cache(cache / "fits" if cache is not None else None):
+        with fit_cache_in(cache):
             ctrl = ctrl.fit(env, seed=FIT_SEED)
         for i, s in enumerate(seeds):
             pas.append(_passive_episode(env_id, kw, speed, cls, s, cache))

@@ -72,7 +72,7 @@ def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes:
     ``cache_dir/fits`` when done before, bit for bit the fit; :mod:`cpvt_agents.fit_cache`)."""
     from cpvt_agents import PassiveController, make_controller
     from cpvt_agents.evaluate_episode import run_episode
-    from cpvt_agents.fit_cache import fit_cache
+    from cpvt_agents.fit_cache import fit_cache_in
 
     kw = dict(env_kwargs, speed_kmh=float(speed))
     if cls is not None:
@@ -81,7 +81,7 @@ def evaluate_row(controller_name: str, env_id: str, speed: float, cls, episodes:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # speed warnings are known for 325 km/h
         env = gym.make(env_id, **kw)
-        with fit_cache(Path(cache_dir) / "fits" if cache_dir is not None else None):
+        with fit_cache_in(cache_dir):
             ctrl = make_controller(controller_name, trust_pickle, env_id).fit(env, seed=FIT_SEED)
         pas, con = [], []
         for e in range(episodes):

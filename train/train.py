@@ -79,7 +79,7 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True, cache_dir: str | 
     bit for bit the fit; the fit seed is the config's, so every seed of a sweep fits the same)."""
     import gymnasium as gym
 
-    from cpvt_agents.fit_cache import fit_cache
+    from cpvt_agents.fit_cache import fit_cache_in
 
     from cpvt_agents.feedforward import FeedforwardSchedule
     from cpvt_agents.line_schedule import LineFeedforwardSchedule
@@ -105,7 +105,7 @@ def fit_schedule(cfg: dict, path: Path, progress: bool = True, cache_dir: str | 
         return schedule_cls.fit_grid(lambda s: gym.make(cfg["env_id"], speed_kmh=s, **kwargs), res["speeds_kmh"],
                                      seed=res["fit_seed"], progress=report, iterations=res["fit_iterations"])
 
-    with fit_cache(Path(cache_dir) / "fits" if cache_dir is not None else None):
+    with fit_cache_in(cache_dir):
         if cfg["env_id"] == LINE_ENV_ID and isinstance(kw.get("line"), (list, tuple)):
             sched = _fit_schedule_set(kw, fit)
         else:
