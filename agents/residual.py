@@ -11,6 +11,11 @@ about to do. Out-of-range residual actions are clipped and counted in
 With a :class:`~cpvt_agents.line_schedule.LineScheduleSet` (a line mix across catenaries)
 each episode uses the schedule of its line's catenary (``catenary_name`` of the line env,
 read at every reset).
+
+``online_gain`` (line schedules only; default none): the base keeps learning on-line under the
+policy, span by span, as it does at run time with ``SB3Controller(online_gain=...)``: each
+episode starts an :class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule` from the schedule's
+tables at the episode's speed, so that the policy is trained over the base it runs over.
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ from gymnasium import spaces
 
 from cpvt_env.envs import is_line_env
 
-from .line_schedule import LineFeedforwardSchedule, LineScheduleSet, load_schedule
+from .line_feedforward import check_online_gain
+from .line_schedule import AdaptiveLineSchedule, LineFeedforwardSchedule, LineScheduleSet, load_schedule
 
 
 def with_feedforward(obs: np.ndarray, u_ff: float) -> np.ndarray:
@@ -44,22 +50,23 @@ def residual_command(u_ff: float, action: float, scale: float) -> tuple[float, f
 
 class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """``schedule``: a :class:`FeedforwardSchedule` or the path of its ``.npz``; ``scale``: the
-    largest correction as a fraction of ``max_force_N``."""
+    largest correction as a fraction of ``max_force_N``; ``online_gain``: see the module."""
 
-    def __init__(self, env: gym.Env, schedule, scale: float = 0.3):
-        gym.utils.RecordConstructorArgs.__init__(self, schedule=schedule, scale=scale)
+    def __init__(self, env: gym.Env, schedule, scale: float = 0.3, online_gain: float | None = None):
+        gym.utils.RecordConstructorArgs.__init__(self, schedule=schedule, scale=scale, online_gain=online_gain)
         super().__init__(env)
         if not (math.isfinite(scale) and 0 < scale <= 2):
             raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
         self.schedule = load_schedule(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
         self.scale = float(scale)
+        self.online_gain = _check_online(online_gain, self.schedule)
         _check_schedule(self.schedule, env)
         lo, hi = env.observation_space.low, env.observation_space.high
         self.observation_space = spaces.Box(np.append(lo, -1.0).astype(np.float32),
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)
         self._u_ff = 0.0
         self._clipped = 0
-        self._active = _episode_schedule(self.schedule, env.unwrapped)
+        self._active = _episode_schedule(self.schedule, env.unwrapped, self.online_gain)
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
         self._u_ff = float(self._active.predict(obs)[0])
@@ -68,7 +75,7 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self._clipped = 0
-        self._active = _episode_schedule(self.schedule, self.env.unwrapped)
+        self._active = _episode_schedule(self.schedule, self.env.unwrapped, self.online_gain)
         return self._augment(obs), info
 
     def step(self, action):
@@ -83,9 +90,22 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._augment(obs), reward, term, trunc, info
 
 
-def _episode_schedule(schedule, env):
-    """The schedule for the env's present episode: a set's member for its line's catenary."""
-    return schedule.member(env.catenary_name) if isinstance(schedule, LineScheduleSet) else schedule
+def _episode_schedule(schedule, env, online_gain: float | None = None):
+    """The base for the env's present episode: a set's member for its line's catenary; with
+    ``online_gain`` a fresh :class:`AdaptiveLineSchedule` on it (it starts from the schedule's
+    tables at the episode's first step)."""
+    member = schedule.member(env.catenary_name) if isinstance(schedule, LineScheduleSet) else schedule
+    return member if online_gain is None else AdaptiveLineSchedule(member, online_gain)
+
+
+def _check_online(online_gain, schedule) -> float | None:
+    """``online_gain`` checked (None: the schedule's fixed tables); line schedules only."""
+    if online_gain is None:
+        return None
+    if not isinstance(schedule, (LineFeedforwardSchedule, LineScheduleSet)):
+        raise ValueError("residual online_gain needs a line feedforward schedule (the line env's); a catenary-env "
+                         "schedule does not learn on-line")
+    return check_online_gain(online_gain, "residual online_gain")
 
 
 def _check_schedule(schedule, env) -> None:
@@ -131,11 +151,12 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
     the same info keys; ``infos[i]["terminal_observation"]`` is augmented as the
     single-env wrapper's last observation is."""
 
-    def __init__(self, venv, schedule, scale: float = 0.3):
+    def __init__(self, venv, schedule, scale: float = 0.3, online_gain: float | None = None):
         if not (math.isfinite(scale) and 0 < scale <= 2):
             raise ValueError(f"residual scale must be in (0, 2], got {scale!r}")
         self.schedule = load_schedule(schedule) if isinstance(schedule, (str, os.PathLike)) else schedule
         self.scale = float(scale)
+        self.online_gain = _check_online(online_gain, self.schedule)
         for env in venv.get_attr("unwrapped"):
             _check_schedule(self.schedule, env)
         lo, hi = venv.observation_space.low, venv.observation_space.high
@@ -152,10 +173,17 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
         return with_feedforward(obs, self._u_ff[i])
 
     def _select(self, indices) -> None:
-        """Each sub-env's schedule for its present episode (a set's member for its catenary)."""
+        """Each sub-env's base for its present episode (a set's member for its catenary; with
+        ``online_gain`` a fresh adaptive one)."""
         if isinstance(self.schedule, LineScheduleSet):
             for i, name in zip(indices, self.venv.get_attr("catenary_name", indices)):
                 self._active[i] = self.schedule.member(name)
+        else:
+            for i in indices:
+                self._active[i] = self.schedule
+        if self.online_gain is not None:
+            for i in indices:
+                self._active[i] = AdaptiveLineSchedule(self._active[i], self.online_gain)
 
     def reset(self):
         obs = self.venv.reset()

@@ -45,9 +45,10 @@ class SB3Controller(Controller):
     (``feedforward_schedule.npz``) is added to the policy's scaled correction, as
     in training.
 
-    ``online_gain`` (line schedules only; default none): the schedule keeps learning on-line
-    under the policy, span by span, as ``feedforward-adaptive`` does
-    (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`); the policy is unchanged.
+    ``online_gain`` (line schedules only; default: the training config's ``residual.online_gain``,
+    none if it has none): the schedule keeps learning on-line under the policy, span by span, as
+    ``feedforward-adaptive`` does (:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`);
+    the policy is unchanged.
 
     ``base`` (line schedules only): ``"schedule"`` (default) keeps the shipped schedule's tables
     under the policy; ``"fitted"`` fits, at :meth:`fit` on a line env of one speed, the
@@ -129,6 +130,11 @@ class SB3Controller(Controller):
             if not sched.is_file():
                 raise FileNotFoundError(f"residual model {self.path} needs {sched.name} beside it")
             self.schedule, self.scale = load_schedule(sched), float(cfg["residual"]["scale"])
+            trained_gain = cfg["residual"].get("online_gain")
+            if self.online_gain is None and trained_gain is not None:  # the base it was trained over
+                from .line_feedforward import check_online_gain
+
+                self.online_gain = check_online_gain(trained_gain, f"{cfg_path}: residual.online_gain")
 
     def _load_pickled(self, stem: Path, trust_pickle: bool) -> None:
         """The SB3 zip and the ``vecnormalize.pkl`` beside it: these unpickle, so only with

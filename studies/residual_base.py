@@ -1,7 +1,8 @@
 """Which base a line residual policy does best over: a probe on validation lines.
 
 Usage: python studies/residual_base.py [--model pretrained-line-v2] [--speeds 250,275,300,325]
-       [--seeds 700000-700004] [--line realistic] [--residual-gains G1,G2,..] [--out residual_base.json]
+       [--seeds 700000-700004] [--line realistic] [--residual-gains G1,G2,..] [--controllers C1,C2,..]
+       [--out residual_base.json]
 
 The policy's weights stay as shipped; only the base under it changes: its schedule (as shipped,
 linear in speed between the grid's tables), the line-indexed table fitted at the row's speed on
@@ -19,7 +20,11 @@ mean over the lines, worst row, mean shift) and writes the per-line figures as J
 Re330-like expert of ``pretrained-line``) with its correction multiplied by each gain
 (``SB3Controller(residual_gain=g)``), and that base alone (gain 0).
 
-In both modes the fits are read from and stored in the commands' default cache
+``--controllers``: instead, each named controller as ``cpvt benchmark --controller`` runs it
+(a registry name, a model path, or a folder with a ``scheduled.json``), fitted with the same
+fit seed, on an env with its own observation options: candidates for a shipped controller.
+
+In every mode the fits are read from and stored in the commands' default cache
 (``$XDG_CACHE_HOME/cpvt_env/fits``).
 """
 
@@ -95,8 +100,12 @@ def main() -> None:
     ap.add_argument("--line", default="realistic", help="the line config of the case (configs/line/NAME.yaml)")
     ap.add_argument("--residual-gains", default=None, metavar="G1,G2,..",
                     help="score the policy over the adaptive fitted base at these residual gains instead")
+    ap.add_argument("--controllers", default=None, metavar="C1,C2,..",
+                    help="score these controllers (names, model paths, scheduled.json folders) instead")
     ap.add_argument("--out", default="residual_base.json")
     args = ap.parse_args()
+    if args.controllers is not None and args.residual_gains is not None:
+        ap.error("--controllers and --residual-gains: give one of them")
     speeds = [float(s) for s in args.speeds.split(",")]
     a, _, b = args.seeds.partition("-")
     seeds = list(range(int(a), int(b or a) + 1))
@@ -114,6 +123,13 @@ def main() -> None:
                 raise InputError(f"--residual-gains must be comma-separated numbers, got {args.residual_gains!r}") \
                     from None
             gains = [check_residual_gain(v, "--residual-gains") for v in values]
+        named = None
+        if args.controllers is not None:
+            named = [c.strip() for c in args.controllers.split(",")]
+            if not all(named) or len(set(named)) != len(named):
+                raise InputError(f"--controllers must be distinct comma-separated names, got {args.controllers!r}")
+            for c in named:  # a bad name fails here, before any episode
+                make_controller(c, env_id=LINE)
     except (InputError, ValueError, OSError) as exc:
         ap.error(str(exc).splitlines()[0])
     case = dict(CASE, line=args.line)
@@ -124,16 +140,26 @@ def main() -> None:
         env = gym.make(LINE, **dict(controller_options(probe, LINE), **case, speed_kmh=speed))
         reset = lambda s: {"line_seed": s, "speed_kmh": speed}  # noqa: E731
         pas = [run_episode(env, PassiveController(), s, reset(s))["metrics"] for s in seeds]
+        envs = {}
         with fit_cache_in(default_cache()):
-            ctrls = gain_controllers(args.model, env, gains) if gains else controllers(args.model, env)
+            if named:
+                ctrls = {}
+                for c in named:
+                    ctrl = make_controller(c, env_id=LINE)
+                    envs[c] = gym.make(LINE, **dict(controller_options(ctrl, LINE), **case, speed_kmh=speed))
+                    ctrls[c] = ctrl.fit(envs[c], seed=FIT_SEED)
+            else:
+                ctrls = gain_controllers(args.model, env, gains) if gains else controllers(args.model, env)
         for name, ctrl in ctrls.items():
-            ms = [run_episode(env, ctrl, s, reset(s))["metrics"] for s in seeds]
+            on = envs.get(name, env)
+            ms = [run_episode(on, ctrl, s, reset(s))["metrics"] for s in seeds]
             res.setdefault(name, {})[speed] = {
                 "std_reduction_pct": [100 * (p["std_N"] - m["std_N"]) / p["std_N"] for p, m in zip(pas, ms)],
                 "mean_shift_N": [m["mean_N"] - p["mean_N"] for p, m in zip(pas, ms)],
                 "loss_pct": [m["loss_pct"] for m in ms], "min_N": [m["min_N"] for m in ms]}
-        env.close()
-    write_json(args.out, {"model": args.model, "line": args.line, "seeds": seeds, "speeds_kmh": speeds,
+        for e in (env, *envs.values()):
+            e.close()
+    write_json(args.out, {"model": args.model if not named else None, "line": args.line, "seeds": seeds, "speeds_kmh": speeds,
                           "controllers": res})
     print("| controller | " + " | ".join(f"{s:g}" for s in speeds) + " | mean (worst row) | mean shift N per speed |")
     print("|---|" + "---:|" * len(speeds) + "---|---|")

@@ -135,3 +135,61 @@ def test_resuming_a_line_run_from_before_the_quasi_static_default(tmp_path):
     with pytest.raises(ConfigError, match=r"env_kwargs differs .*\(in target_force_N\)") as e:
         _check_resume(other, "cfg", run)
     assert "\n" not in str(e.value)
+
+
+def test_residual_wrapper_base_learns_online(schedule):
+    """With online_gain the base under the policy is an AdaptiveLineSchedule started afresh each
+    episode: its commands are those of one run alongside on the same observations, they leave
+    the fixed schedule's once a span has been learned, and a reset goes back to the fixed tables."""
+    from cpvt_agents.line_schedule import AdaptiveLineSchedule
+
+    env = gym.make("cpvt_env/ActivePantographLine-v0", speed_kmh=300.0, **SHORT)
+    w = ResidualWrapper(env, schedule, scale=0.3, online_gain=0.1)
+    for episode in range(2):
+        ref = AdaptiveLineSchedule(schedule, 0.1)
+        obs, _ = w.reset(seed=7)
+        assert obs[-1] == ref.predict(obs[:-1])[0]
+        assert obs[-1] == pytest.approx(schedule.predict(obs[:-1])[0])  # the fixed tables at the start
+        apart = 0
+        for k in range(400):
+            obs, _, term, trunc, info = w.step(np.array([0.3 * np.sin(0.05 * k)], np.float32))
+            assert obs[-1] == ref.predict(obs[:-1])[0]
+            apart += obs[-1] != schedule.predict(obs[:-1])[0]
+            if term or trunc:
+                break
+        assert apart > 0, "the base never learned"
+    with pytest.raises(ValueError, match="online_gain"):
+        ResidualWrapper(env, schedule, online_gain=-0.1)
+
+
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped")
+def test_batched_online_base_equals_one_env_per_wrapper(schedule):
+    """Training's batched wrapper with online_gain gives each sub-env its own learning base,
+    started afresh at its auto-reset: the rollout equals one ResidualWrapper per env."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from cpvt_agents.residual import ResidualVecEnvWrapper
+    from cpvt_env.envs.line_env import ActivePantographLineEnv
+    from cpvt_env.envs.sb3_vec import BatchedVecEnv
+
+    kw = dict(SHORT, speed_kmh=[260.0, 300.0], episode_m=60.0)
+    dummy = make_vec_env("cpvt_env/ActivePantographLine-v0", n_envs=2, env_kwargs=kw, wrapper_class=ResidualWrapper,
+                         wrapper_kwargs={"schedule": schedule, "scale": 0.3, "online_gain": 0.1})
+    batched = ResidualVecEnvWrapper(VecMonitor(BatchedVecEnv(2, env_class=ActivePantographLineEnv, **kw)), schedule,
+                                    0.3, online_gain=0.1)
+    out = []
+    for venv in (dummy, batched):
+        venv.seed(3)
+        obs, rng, dones, terms = [venv.reset()], np.random.default_rng(0), [], []
+        for _ in range(400):
+            o, _, d, infos = venv.step(rng.uniform(-1, 1, (2, 1)).astype(np.float32))
+            obs.append(o)
+            dones.append(d)
+            terms += [np.asarray(inf["terminal_observation"]) for i, inf in enumerate(infos) if d[i]]
+        out.append((np.array(obs), np.array(dones), terms))
+    (a, da, ta), (b, db, tb) = out
+    assert da.sum() >= 2  # episodes ended inside the rollout: the auto-reset's fresh base is compared
+    np.testing.assert_array_equal(da, db)
+    np.testing.assert_array_equal(a, b)
+    assert len(ta) == len(tb) and all(np.array_equal(x, y) for x, y in zip(ta, tb))

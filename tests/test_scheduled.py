@@ -368,3 +368,35 @@ def test_the_residual_gain_study_refuses_bad_gains_in_one_line(gains, msg, tmp_p
     last = r.stderr.strip().splitlines()[-1]
     assert r.returncode == 2 and re.search(msg, last) and last.startswith("residual_base.py: error: --residual-gains")
     assert not (tmp_path / "o.json").exists()
+
+
+def test_a_model_trained_over_an_online_base_runs_over_one(tmp_path):
+    """A run whose config.yaml has residual.online_gain runs its policy over the schedule learning
+    on-line, as trained, unless another online_gain is given; a bad trained gain is one line."""
+    import yaml
+
+    from cpvt_agents.line_schedule import AdaptiveLineSchedule, LineFeedforwardSchedule
+    from cpvt_agents.sb3 import SB3Controller
+    from cpvt_train.benchmark import controller_options
+
+    run = tmp_path / "run"
+    run.mkdir()
+    for f in PRETRAINED_LINE_V2.parent.iterdir():
+        (run / f.name).write_bytes(f.read_bytes())
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    assert cfg["residual"].get("online_gain") is None
+    cfg["residual"]["online_gain"] = 0.1
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    trained = SB3Controller(run / "model.policy.pt")
+    assert trained.online_gain == 0.1 and SB3Controller(PRETRAINED_LINE_V2).online_gain is None
+    assert SB3Controller(run / "model.policy.pt", online_gain=0.0).online_gain == 0.0
+    env = gym.make(LINE, **dict(controller_options(trained, LINE), speed_kmh=300.0, **SHORT))
+    trained.fit(env)
+    assert isinstance(trained.schedule, AdaptiveLineSchedule) and trained.schedule.online_gain == 0.1
+    assert isinstance(SB3Controller(PRETRAINED_LINE_V2).fit(env).schedule, LineFeedforwardSchedule)
+    env.close()
+    cfg["residual"]["online_gain"] = -1
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match=r"config.yaml: residual.online_gain must be a non-negative number") as exc:
+        SB3Controller(run / "model.policy.pt")
+    assert "\n" not in str(exc.value)

@@ -374,3 +374,12 @@ def test_record_video_writes_a_file(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 0
+
+
+def test_an_online_residual_base_needs_the_line_env(tmp_path):
+    from cpvt_train import train as tr
+
+    cfg = _zoo_cfg(tmp_path, residual={"speeds_kmh": [290.0, 310.0], "scale": 0.3, "online_gain": 0.1})
+    with pytest.raises(ConfigError, match=r"residual.online_gain: an on-line base needs the line env") as exc:
+        tr.train(str(cfg), out=str(tmp_path / "run"), progress=False)
+    assert "\n" not in str(exc.value) and not (tmp_path / "run").exists()

@@ -50,6 +50,8 @@ TRAIN_SCHEMA = {
         "scale": Num(gt=0.0, le=2.0),
         "fit_seed": Optional(Int(ge=0), 1000),
         "fit_iterations": Optional(Int(ge=1), 15),
+        # line schedules: the base keeps learning on-line under the policy in training, as at run time
+        "online_gain": Optional(Num(ge=0.0), None),
     }, None),
 }
 

@@ -165,13 +165,15 @@ def _vec_env(cfg: dict, seed: int, n_envs: int | None = None, schedule: Path | N
         if cfg.get("residual"):
             from cpvt_agents.residual import ResidualVecEnvWrapper
 
-            venv = ResidualVecEnvWrapper(venv, str(schedule), cfg["residual"]["scale"])
+            venv = ResidualVecEnvWrapper(venv, str(schedule), cfg["residual"]["scale"],
+                                         cfg["residual"].get("online_gain"))
         return venv
     wrapper, wrapper_kwargs = None, None
     if cfg.get("residual"):
         from cpvt_agents.residual import ResidualWrapper
 
-        wrapper, wrapper_kwargs = ResidualWrapper, {"schedule": str(schedule), "scale": cfg["residual"]["scale"]}
+        wrapper, wrapper_kwargs = ResidualWrapper, {"schedule": str(schedule), "scale": cfg["residual"]["scale"],
+                                                    "online_gain": cfg["residual"].get("online_gain")}
     if env_id.startswith("cpvt_env/") and kind == "subproc":  # children import the package first
         env_id = "cpvt_env:" + env_id
     cls = SubprocVecEnv if kind == "subproc" and n > 1 else DummyVecEnv
@@ -205,6 +207,9 @@ def _check_before_training(cfg: dict, src: str, resume: str | None):
                               f"must cover env_kwargs.speed_kmh ({lo:g}..{hi:g})")
         if resume and not (Path(resume) / SCHEDULE_FILE).is_file():
             raise ConfigError(f"{src}: residual: --resume {resume} has no {SCHEDULE_FILE}")
+        if res.get("online_gain") is not None and cfg["env_id"] != LINE_ENV_ID:
+            raise ConfigError(f"{src}: residual.online_gain: an on-line base needs the line env ({LINE_ENV_ID}); "
+                              "a catenary-env schedule does not learn on-line")
     return noise
 
 
