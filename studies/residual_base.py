@@ -22,7 +22,8 @@ Re330-like expert of ``pretrained-line``) with its correction multiplied by each
 
 ``--controllers``: instead, each named controller as ``cpvt benchmark --controller`` runs it
 (a registry name, a model path, or a folder with a ``scheduled.json``), fitted with the same
-fit seed, on an env with its own observation options: candidates for a shipped controller.
+fit seed, on an env with its own observation options (the passive runs on ``--model``'s, which
+only shape the observation): candidates for a shipped controller.
 
 In every mode the fits are read from and stored in the commands' default cache
 (``$XDG_CACHE_HOME/cpvt_env/fits``).
@@ -63,6 +64,11 @@ class Alone(Controller):
 
     def predict(self, obs):
         return self.base.predict(obs)
+
+
+def case_of(line: str) -> dict:
+    """The realistic suite's case on the line config ``line``."""
+    return dict(CASE, line=line)
 
 
 def controllers(model_name: str, env) -> dict:
@@ -128,11 +134,14 @@ def main() -> None:
             named = [c.strip() for c in args.controllers.split(",")]
             if not all(named) or len(set(named)) != len(named):
                 raise InputError(f"--controllers must be distinct comma-separated names, got {args.controllers!r}")
-            for c in named:  # a bad name fails here, before any episode
-                make_controller(c, env_id=LINE)
+            for c in named:  # a bad name fails here, before any episode (a scheduled one: its expert here)
+                make_controller(c, env_id=LINE, env_kwargs=dict(case_of(args.line), speed_kmh=speeds[0]))
+        elif getattr(make_controller(args.model, env_id=LINE), "online_gain", None) is not None:
+            raise InputError(f"--model {args.model}: trained over a base learning on-line, so its bases below would "
+                             "all learn on-line: score it with --controllers")
     except (InputError, ValueError, OSError) as exc:
         ap.error(str(exc).splitlines()[0])
-    case = dict(CASE, line=args.line)
+    case = case_of(args.line)
     warnings.simplefilter("ignore")
     res: dict = {}
     for speed in speeds:
@@ -145,8 +154,9 @@ def main() -> None:
             if named:
                 ctrls = {}
                 for c in named:
-                    ctrl = make_controller(c, env_id=LINE)
-                    envs[c] = gym.make(LINE, **dict(controller_options(ctrl, LINE), **case, speed_kmh=speed))
+                    ctrl = make_controller(c, env_id=LINE, env_kwargs=dict(case, speed_kmh=speed))
+                    kw = dict(controller_options(ctrl, LINE), **case, speed_kmh=speed)
+                    envs[c] = gym.make(LINE, **kw)
                     ctrls[c] = ctrl.fit(envs[c], seed=FIT_SEED)
             else:
                 ctrls = gain_controllers(args.model, env, gains) if gains else controllers(args.model, env)

@@ -178,8 +178,10 @@ def test_batched_online_base_equals_one_env_per_wrapper(schedule):
                          wrapper_kwargs={"schedule": schedule, "scale": 0.3, "online_gain": 0.1})
     batched = ResidualVecEnvWrapper(VecMonitor(BatchedVecEnv(2, env_class=ActivePantographLineEnv, **kw)), schedule,
                                     0.3, online_gain=0.1)
+    fixed = ResidualVecEnvWrapper(VecMonitor(BatchedVecEnv(2, env_class=ActivePantographLineEnv, **kw)), schedule,
+                                  0.3)
     out = []
-    for venv in (dummy, batched):
+    for venv in (dummy, batched, fixed):
         venv.seed(3)
         obs, rng, dones, terms = [venv.reset()], np.random.default_rng(0), [], []
         for _ in range(400):
@@ -188,8 +190,33 @@ def test_batched_online_base_equals_one_env_per_wrapper(schedule):
             dones.append(d)
             terms += [np.asarray(inf["terminal_observation"]) for i, inf in enumerate(infos) if d[i]]
         out.append((np.array(obs), np.array(dones), terms))
-    (a, da, ta), (b, db, tb) = out
+    (a, da, ta), (b, db, tb), (f, _, _) = out
     assert da.sum() >= 2  # episodes ended inside the rollout: the auto-reset's fresh base is compared
+    assert not np.array_equal(a[:, :, -1], f[:, :, -1])  # the base learned: its commands left the fixed tables
     np.testing.assert_array_equal(da, db)
     np.testing.assert_array_equal(a, b)
     assert len(ta) == len(tb) and all(np.array_equal(x, y) for x, y in zip(ta, tb))
+
+
+def test_resuming_a_residual_run_from_before_online_gain(tmp_path):
+    """A run whose residual section has no online_gain (older than the key) resumes with the same
+    config; a config that asks for an on-line base is refused in one line naming the key."""
+    import yaml
+
+    from cpvt_env.errors import ConfigError
+    from cpvt_train.config import load_train_config
+    from cpvt_train.train import _check_resume
+
+    cfg = load_train_config("td3_residual_line_qs")
+    assert cfg["residual"]["online_gain"] is None
+    old = {k: v for k, v in cfg.items() if k != "_source"}
+    old["residual"] = {k: v for k, v in cfg["residual"].items() if k != "online_gain"}
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "rl_model_10_steps.complete.json").write_text('{"files": []}')
+    (run / "config.yaml").write_text(yaml.safe_dump(old))
+    assert _check_resume(cfg, "cfg", run).name == "rl_model_10_steps"
+    online = dict(cfg, residual=dict(cfg["residual"], online_gain=0.1))
+    with pytest.raises(ConfigError, match=r"residual differs .*\(in online_gain\)") as e:
+        _check_resume(online, "cfg", run)
+    assert "\n" not in str(e.value)

@@ -400,3 +400,20 @@ def test_a_model_trained_over_an_online_base_runs_over_one(tmp_path):
     with pytest.raises(ValueError, match=r"config.yaml: residual.online_gain must be a non-negative number") as exc:
         SB3Controller(run / "model.policy.pt")
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("extra, msg", [
+    (["--controllers", "pretrained-line,no-such-controller"], "no-such-controller"),
+    (["--controllers", "pretrained-line,pretrained-line"], "--controllers must be distinct"),
+    (["--controllers", "pretrained-line", "--residual-gains", "1"], "give one of them")])
+def test_the_residual_study_refuses_bad_controllers_in_one_line(extra, msg, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, str(root / "studies" / "residual_base.py"), *extra,
+                        "--out", str(tmp_path / "o.json")], capture_output=True, text=True, cwd=root)
+    last = r.stderr.strip().splitlines()[-1]
+    assert r.returncode == 2 and msg in last and last.startswith("residual_base.py: error:"), r.stderr
+    assert not (tmp_path / "o.json").exists()

@@ -537,6 +537,11 @@ def _check_resume(cfg: dict, src: str, resume: Path) -> Path:
             from cpvt_agents.sb3 import run_env_kwargs
 
             old["env_kwargs"] = run_env_kwargs(old)
+        if isinstance(old.get("residual"), dict):  # a run from before a key was added: the key's default
+            old["residual"] = dict(old["residual"])
+            for key in set(cfg.get("residual") or {}) - set(old["residual"]):
+                if cfg["residual"][key] is None:
+                    old["residual"][key] = None
         for k in RESUME_KEYS:
             if k in old and _plain(old.get(k)) != _plain(cfg.get(k)):
                 diff = ""
