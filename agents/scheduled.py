@@ -10,7 +10,8 @@ A manifest (``scheduled.json``, JSON, no code) names the experts::
 ``catenary``: the catenary config (name or path) the expert is for; ``model``: its safe model
 files (``agents.safe_model``; a relative path is taken from the manifest's folder, never a pickle);
 optional ``online_gain``: the expert's line schedule keeps learning on-line under its policy
-(:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``); optional
+(:class:`~cpvt_agents.line_schedule.AdaptiveLineSchedule`, as ``feedforward-adaptive``; not given
+or null: the gain its training config's ``residual.online_gain`` names, none if it names none); optional
 ``base``: ``"schedule"`` (default) or ``"fitted"``, the policy over the ``feedforward`` baseline's
 table fitted on the env's training lines at its speed (:class:`~cpvt_agents.sb3.SB3Controller`);
 optional ``residual_gain``: the factor on the policy's correction at run time (a number in (0, 2];
