@@ -21,6 +21,9 @@ PRETRAINED_LINE = Path(__file__).resolve().parent / "pretrained_line" / "schedul
 PRETRAINED_LINE_V3 = Path(__file__).resolve().parent / "pretrained_line_v3" / "model.policy.pt"
 # the one before (agents/pretrained_line_v2/README.md): realistic lines only; the Re330-like expert of pretrained-line
 PRETRAINED_LINE_V2 = Path(__file__).resolve().parent / "pretrained_line_v2" / "model.policy.pt"
+# trained over the base it runs over (agents/pretrained_line_v4/README.md): v2's training with its schedule learning
+# on-line under the policy; lost the selection of 2026-12-24, kept for comparison
+PRETRAINED_LINE_V4 = Path(__file__).resolve().parent / "pretrained_line_v4" / "model.policy.pt"
 # the earlier line controller (agents/pretrained_line_v1/README.md): one env, a fixed 120 N target; for comparison
 PRETRAINED_LINE_V1 = Path(__file__).resolve().parent / "pretrained_line_v1" / "model.policy.pt"
 
@@ -82,9 +85,9 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
         if not PRETRAINED_LINE.is_file():
             raise FileNotFoundError(f"pretrained line controller missing: {PRETRAINED_LINE}")
         return ScheduledController(PRETRAINED_LINE, label=name)
-    if name in ("pretrained-line-v3", "pretrained-line-v2", "pretrained-line-v1"):
-        path = {"pretrained-line-v3": PRETRAINED_LINE_V3, "pretrained-line-v2": PRETRAINED_LINE_V2,
-                "pretrained-line-v1": PRETRAINED_LINE_V1}[name]
+    if name in ("pretrained-line-v4", "pretrained-line-v3", "pretrained-line-v2", "pretrained-line-v1"):
+        path = {"pretrained-line-v4": PRETRAINED_LINE_V4, "pretrained-line-v3": PRETRAINED_LINE_V3,
+                "pretrained-line-v2": PRETRAINED_LINE_V2, "pretrained-line-v1": PRETRAINED_LINE_V1}[name]
         if not path.is_file():
             raise FileNotFoundError(f"pretrained line model missing: {path} "
                                     f"({path.parent.relative_to(path.parents[2])}/README.md says how to rebuild it)")
@@ -106,8 +109,8 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
     raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
-                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v3, pretrained-line-v2, "
-                     "pretrained-line-v1, pretrained-schedule, a folder with a scheduled.json, or a model path: "
+                     "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v4, pretrained-line-v3, "
+                     "pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a folder with a scheduled.json, or a model path: "
                      "STEM.zip with STEM.policy.pt and STEM.json beside it)")
 
 

@@ -7,13 +7,14 @@ import pytest
 import cpvt_env  # noqa: F401  (registers the ids)
 from cpvt_agents import PassiveController, make_controller
 from cpvt_agents.evaluate_episode import run_episode
-from cpvt_agents.registry import PRETRAINED_LINE, PRETRAINED_LINE_V1, PRETRAINED_LINE_V2, PRETRAINED_LINE_V3
+from cpvt_agents.registry import (PRETRAINED_LINE, PRETRAINED_LINE_V1, PRETRAINED_LINE_V2, PRETRAINED_LINE_V3,
+                                  PRETRAINED_LINE_V4)
 
 LINE = "cpvt_env/ActivePantographLine-v0"
 pytestmark = pytest.mark.skipif(not PRETRAINED_LINE.is_file(), reason="no shipped line controller")
 
 
-@pytest.mark.parametrize("model", [PRETRAINED_LINE_V3, PRETRAINED_LINE_V2, PRETRAINED_LINE_V1])
+@pytest.mark.parametrize("model", [PRETRAINED_LINE_V4, PRETRAINED_LINE_V3, PRETRAINED_LINE_V2, PRETRAINED_LINE_V1])
 def test_shipped_files_are_data_and_small(model):
     files = sorted(p.name for p in model.parent.iterdir())
     assert not [f for f in files if f.endswith((".pkl", ".zip"))]  # no pickle

@@ -65,8 +65,8 @@ def register(sub, commands: dict) -> None:
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
                    help="passive, pid, feedforward, feedforward+pid, feedforward-adaptive (lines), pretrained, "
-                        "pretrained-line, pretrained-line-v3, pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a cpvt train "
-                        "RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
+                        "pretrained-line, pretrained-line-v4, pretrained-line-v3, pretrained-line-v2, pretrained-line-v1, "
+                        "pretrained-schedule, a cpvt train RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
                         "RUN_DIR/checkpoints/rl_model_N_steps.zip, a model STEM.zip/STEM.policy.pt, or an rl-zoo3 "
                         "output folder logs/ALGO/ENV_N (pickles: needs --trust-pickle), or a scheduled controller's "
                         "scheduled.json or its folder (agents/pretrained_line/README.md)")
