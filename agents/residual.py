@@ -66,7 +66,7 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                             np.append(hi, 1.0).astype(np.float32), dtype=np.float32)
         self._u_ff = 0.0
         self._clipped = 0
-        self._active = _episode_schedule(self.schedule, env.unwrapped, self.online_gain)
+        self._active = _episode_schedule(self.schedule, lambda: env.unwrapped.catenary_name, self.online_gain)
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
         self._u_ff = float(self._active.predict(obs)[0])
@@ -75,7 +75,8 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self._clipped = 0
-        self._active = _episode_schedule(self.schedule, self.env.unwrapped, self.online_gain)
+        self._active = _episode_schedule(self.schedule, lambda: self.env.unwrapped.catenary_name,
+                                         self.online_gain)
         return self._augment(obs), info
 
     def step(self, action):
@@ -90,11 +91,12 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._augment(obs), reward, term, trunc, info
 
 
-def _episode_schedule(schedule, env, online_gain: float | None = None):
-    """The base for the env's present episode: a set's member for its line's catenary; with
-    ``online_gain`` a fresh :class:`AdaptiveLineSchedule` on it (it starts from the schedule's
-    tables at the episode's first step)."""
-    member = schedule.member(env.catenary_name) if isinstance(schedule, LineScheduleSet) else schedule
+def _episode_schedule(schedule, catenary_of, online_gain: float | None = None):
+    """The base for an env's present episode: a set's member for its line's catenary (the name
+    ``catenary_of()`` gives, asked only of a set); with ``online_gain`` a fresh
+    :class:`AdaptiveLineSchedule` on it (it starts from the schedule's tables at the episode's
+    first step)."""
+    member = schedule.member(catenary_of()) if isinstance(schedule, LineScheduleSet) else schedule
     return member if online_gain is None else AdaptiveLineSchedule(member, online_gain)
 
 
@@ -175,15 +177,9 @@ class ResidualVecEnvWrapper(_VecEnvWrapper):
     def _select(self, indices) -> None:
         """Each sub-env's base for its present episode (a set's member for its catenary; with
         ``online_gain`` a fresh adaptive one)."""
-        if isinstance(self.schedule, LineScheduleSet):
-            for i, name in zip(indices, self.venv.get_attr("catenary_name", indices)):
-                self._active[i] = self.schedule.member(name)
-        else:
-            for i in indices:
-                self._active[i] = self.schedule
-        if self.online_gain is not None:
-            for i in indices:
-                self._active[i] = AdaptiveLineSchedule(self._active[i], self.online_gain)
+        for i in indices:
+            self._active[i] = _episode_schedule(self.schedule, lambda i=i: self.venv.get_attr("catenary_name", [i])[0],
+                                                self.online_gain)
 
     def reset(self):
         obs = self.venv.reset()

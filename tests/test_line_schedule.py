@@ -113,12 +113,21 @@ def test_catenary_env_render_modes_still_reach_gymnasium():
     assert "\n" not in str(e.value)
 
 
+def _resumable_run(tmp_path, config: dict):
+    """A run folder with ``config`` as its config.yaml and one complete (empty) checkpoint."""
+    import yaml
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "rl_model_10_steps.complete.json").write_text('{"files": []}')
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    return run
+
+
 def test_resuming_a_line_run_from_before_the_quasi_static_default(tmp_path):
     """A line run whose config.yaml has no target_force_N trained on the fixed 120 N of then:
     it resumes with a config that pins 120 N, and a config on another target is refused in one
     line that names the option."""
-    import yaml
-
     from cpvt_train.config import load_train_config
     from cpvt_env.errors import ConfigError
     from cpvt_train.train import _check_resume
@@ -126,10 +135,7 @@ def test_resuming_a_line_run_from_before_the_quasi_static_default(tmp_path):
     cfg = load_train_config("td3_residual_line")  # pins target_force_N: 120.0
     old = {k: v for k, v in cfg.items() if k != "_source"}
     old["env_kwargs"] = {k: v for k, v in cfg["env_kwargs"].items() if k != "target_force_N"}
-    run = tmp_path / "run"
-    (run / "checkpoints").mkdir(parents=True)
-    (run / "checkpoints" / "rl_model_10_steps.complete.json").write_text('{"files": []}')
-    (run / "config.yaml").write_text(yaml.safe_dump(old))
+    run = _resumable_run(tmp_path, old)
     assert _check_resume(cfg, "cfg", run).name == "rl_model_10_steps"
     other = dict(cfg, env_kwargs=dict(cfg["env_kwargs"], target_force_N="quasi_static"))
     with pytest.raises(ConfigError, match=r"env_kwargs differs .*\(in target_force_N\)") as e:
@@ -201,8 +207,6 @@ def test_batched_online_base_equals_one_env_per_wrapper(schedule):
 def test_resuming_a_residual_run_from_before_online_gain(tmp_path):
     """A run whose residual section has no online_gain (older than the key) resumes with the same
     config; a config that asks for an on-line base is refused in one line naming the key."""
-    import yaml
-
     from cpvt_env.errors import ConfigError
     from cpvt_train.config import load_train_config
     from cpvt_train.train import _check_resume
@@ -211,10 +215,7 @@ def test_resuming_a_residual_run_from_before_online_gain(tmp_path):
     assert cfg["residual"]["online_gain"] is None
     old = {k: v for k, v in cfg.items() if k != "_source"}
     old["residual"] = {k: v for k, v in cfg["residual"].items() if k != "online_gain"}
-    run = tmp_path / "run"
-    (run / "checkpoints").mkdir(parents=True)
-    (run / "checkpoints" / "rl_model_10_steps.complete.json").write_text('{"files": []}')
-    (run / "config.yaml").write_text(yaml.safe_dump(old))
+    run = _resumable_run(tmp_path, old)
     assert _check_resume(cfg, "cfg", run).name == "rl_model_10_steps"
     online = dict(cfg, residual=dict(cfg["residual"], online_gain=0.1))
     with pytest.raises(ConfigError, match=r"residual differs .*\(in online_gain\)") as e:
