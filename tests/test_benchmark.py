@@ -1,6 +1,7 @@
 """cpvt benchmark: suites as configs, test seeds reserved, passive runs cached by content."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import yaml
 
 from cpvt_env.cli import main
 from cpvt_env.errors import ConfigError
-from cpvt_train.benchmark import TEST_SEEDS, benchmark, load_suite, passive_key
+from cpvt_train.benchmark import TEST_SEEDS, benchmark, format_card, load_suite, passive_key
 
 SHORT = {"first_span": 5, "last_span": 5}  # one controlled span, to keep the test short
 
@@ -110,6 +111,20 @@ def test_line_suite_rows_per_line_and_cache(tmp_path):
     assert traces[0]["overlaps_m"] == [[a, b] for a, b, _ in line.overlaps]  # the episode ran on that test line
     card0, _ = benchmark("passive", suite, cache_dir=str(cache))
     assert [r["std_reduction_pct"] for r in card0["cases"]] == [0.0, 0.0]
+    for r, r0 in zip(rows, card0["cases"]):  # the σ split between overlaps and open line, both recombining to σ
+        w = r["overlap_pct"] / 100
+        parts = [(r["std_N"], r["std_overlap_N"], r["std_open_N"]),
+                 (r["passive_std_N"], r["passive_std_overlap_N"], r["passive_std_open_N"])]
+        for sd, ov, op in parts:
+            assert math.isclose(sd**2, w * (ov or 0.0) ** 2 + (1 - w) * (op or 0.0) ** 2, rel_tol=1e-9)
+        assert (r["std_overlap_N"] is None) == (r["overlap_pct"] == 0.0) == (r0["std_reduction_overlap_pct"] is None)
+        assert r0["std_reduction_open_pct"] == 0.0 and r0["std_reduction_overlap_pct"] in (None, 0.0)
+        if r["std_overlap_N"] is not None:  # the cut is passive's σ less the controller's, over passive's
+            p_ov, c_ov = r["passive_std_overlap_N"], r["std_overlap_N"]
+            assert math.isclose(r["std_reduction_overlap_pct"], 100 * (p_ov - c_ov) / p_ov, rel_tol=1e-12)
+        assert math.isclose(r["std_reduction_open_pct"],
+                            100 * (r["passive_std_open_N"] - r["std_open_N"]) / r["passive_std_open_N"], rel_tol=1e-12)
+    assert "std_reduction_overlap_pct" not in card["summary"] and "overlaps" not in format_card(card)  # none here
     k1 = passive_key("cpvt_env/ActivePantographLine-v0", LINE_SHORT, 300.0, None, 5)
     k2 = passive_key("cpvt_env/ActivePantographLine-v0", dict(LINE_SHORT, span_length=True, position_error_m=1.0),
                      300.0, None, 5)
@@ -216,3 +231,55 @@ def test_cli_cache_options(tmp_path, capsys):
         code = main(["evaluate", "--controller", "pid", "--cache", bad, "--out", str(tmp_path / "x")])
         err = capsys.readouterr().err
         assert code == 2 and msg in err and err.count("\n") == 1, bad
+
+
+def test_overlap_split_of_a_line_episode():
+    """The σ of a line episode split between overlaps and open line: both about the stretch
+    mean, recombining to the metrics' σ (so the filter is the env's), None where the stretch
+    has no overlap; the two test lines were chosen for a stretch without and with one."""
+    import gymnasium as gym
+
+    from cpvt_agents import PassiveController
+    from cpvt_agents.evaluate_episode import run_episode
+    from cpvt_train.evaluate import _episode_figures
+
+    env = gym.make("cpvt_env/ActivePantographLine-v0", line="realistic", line_length_m=2000.0, episode_m=400.0,
+                   run_in_m=50.0, speed_kmh=300.0)
+    seen = []
+    for s in (0, 2):
+        ep = run_episode(env, PassiveController(), s, {"line_seed": TEST_SEEDS.start + s})
+        f = _episode_figures(ep, env)
+        xa, xb = ep["section"]
+        inside = [min(b, xb) - max(a, xa) for a, b, _ in env.unwrapped.line.overlaps if b > xa and a < xb]
+        assert math.isclose(f["overlap_pct"], 100 * sum(inside) / (xb - xa), abs_tol=0.5)  # by samples, not metres
+        w = f["overlap_pct"] / 100
+        assert math.isclose(f["std_N"] ** 2, w * (f["std_overlap_N"] or 0.0) ** 2 + (1 - w) * f["std_open_N"] ** 2,
+                            rel_tol=1e-9)
+        seen.append(f["std_overlap_N"] is not None)
+        if f["std_overlap_N"] is not None:
+            assert 0 < f["overlap_var_pct"] < 100
+    assert seen == [False, True]
+    assert _episode_figures(ep).keys() < f.keys()  # without the env: the figures of before
+    env.close()
+
+
+def test_line_summary_of_the_overlaps_is_over_rows_with_one(tmp_path):
+    """Of two test lines, one with an overlap in its 400 m stretch: the summary of the overlap
+    split is that row's, and the card and the report say so."""
+    suite = _suite(tmp_path, env="cpvt_env/ActivePantographLine-v0", speeds_kmh=[300],
+                   env_kwargs=dict(LINE_SHORT, episode_m=400.0))
+    card, traces = benchmark("pid", suite, seeds=[TEST_SEEDS.start + 1, TEST_SEEDS.start], cache_dir=None)
+    no_ov, ov = card["cases"]
+    assert no_ov["std_overlap_N"] is None and ov["std_overlap_N"] is not None and 0 < ov["overlap_pct"] < 100
+    summ = card["summary"]
+    assert summ["std_reduction_overlap_pct"]["rows"] == 1
+    assert summ["std_reduction_overlap_pct"]["mean"] == ov["std_reduction_overlap_pct"]
+    assert summ["overlap_var_pct"]["mean"] == ov["overlap_var_pct"]  # not averaged with the row without
+    line = f"σ reduction in the overlaps: mean {ov['std_reduction_overlap_pct']:.1f} %"
+    assert line in format_card(card)
+    from cpvt_train.benchmark import write_card
+
+    write_card(card, traces, tmp_path / "bm")
+    assert line in (tmp_path / "bm" / "report.md").read_text()
+    header = (tmp_path / "bm" / "scorecard.csv").read_text().splitlines()[0].split(",")
+    assert {"std_overlap_N", "std_open_N", "std_reduction_overlap_pct"} <= set(header)

@@ -21,7 +21,10 @@ Per (case, speed, class) row and in the summary, against passive on the same
 seeds: the σ reduction of the 20 Hz filtered contact force, the mean shift, the
 raw (unfiltered) σ of controller and passive, the minimum force, contact loss,
 the actuator force rms and its rms above 20 Hz, the share of control steps with
-the command at its limit.
+the command at its limit. A line row also splits its σ between the overlaps and the open
+line (``REGION_KEYS``; :func:`cpvt_train.evaluate.overlap_figures`): the σ of each about the
+stretch mean, controlled and passive, the σ reduction in each and the overlaps' share of σ²,
+so that the report shows where the σ a controller leaves is.
 
 The passive episodes are cached by content (in ``DIR/passive``; ``--cache DIR``, default
 ``$XDG_CACHE_HOME/cpvt_env``): the key is a hash of the env id, the options
@@ -64,6 +67,11 @@ NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", 
                "position_error_m", "final_metrics", "render_mode",
                "odometry_error_pct", "balise_spacing_m", "span_length", "wave_speed_ratio", "displacement_reference",
                "preview_scale"}
+# a line row's split of σ between the overlaps and the open line (None elsewhere)
+REGION_KEYS = ("overlap_pct", "std_overlap_N", "passive_std_overlap_N", "std_open_N", "passive_std_open_N",
+               "overlap_var_pct", "passive_overlap_var_pct", "std_reduction_overlap_pct", "std_reduction_open_pct")
+REGION_SUMMARY_KEYS = ("std_reduction_overlap_pct", "std_reduction_open_pct", "overlap_var_pct",
+                       "passive_overlap_var_pct")
 SCORE_KEYS = ("std_reduction_pct", "mean_shift_N", "raw_std_N", "passive_raw_std_N", "min_N", "loss_pct",
               "actuator_rms_N", "actuator_hf_rms_N", "command_limit_pct")
 
@@ -241,7 +249,7 @@ def _passive_episode(env_id, kw, speed, cls, seed, cache: Path | None) -> dict:
                 pass  # a damaged entry is recomputed
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fig = _episode_figures(run_episode(env, PassiveController(), seed, _reset_options(env_id, seed, speed)))
+        fig = _episode_figures(run_episode(env, PassiveController(), seed, _reset_options(env_id, seed, speed)), env)
     env.close()
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -271,7 +279,27 @@ def _score(case: dict, speed: float, cls, seeds: list, pas: list, con: list, lin
         "actuator_rms_N": mean(con, "actuator_rms_N"), "actuator_hf_rms_N": mean(con, "actuator_hf_rms_N"),
         "command_limit_pct": mean(con, "command_saturation_pct"),
         "per_episode_std_reduction_pct": [100.0 * (p["std_N"] - c["std_N"]) / p["std_N"] for p, c in zip(pas, con)],
+        **_region_keys(pas, con),
     }
+
+
+def _region_keys(pas: list, con: list) -> dict:
+    """A line row's σ in the overlaps and on the open line (:func:`~cpvt_train.evaluate.overlap_figures`),
+    controlled and passive, and the σ reduction in each. All None on a row of several episodes
+    (catenary envs); the overlap σ and its cut None where the stretch has no overlap, the
+    open-line ones where it has no open line."""
+    out = dict.fromkeys(REGION_KEYS)
+    if len(con) != 1 or "overlap_pct" not in con[0] or "overlap_pct" not in pas[0]:
+        return out
+    p, c = pas[0], con[0]
+    cut = lambda a, b: None if a is None or b is None or a <= 0 else 100.0 * (a - b) / a  # noqa: E731
+    out.update({"overlap_pct": c["overlap_pct"], "std_overlap_N": c["std_overlap_N"],
+                "passive_std_overlap_N": p["std_overlap_N"], "std_open_N": c["std_open_N"],
+                "passive_std_open_N": p["std_open_N"], "overlap_var_pct": c["overlap_var_pct"],
+                "passive_overlap_var_pct": p["overlap_var_pct"],
+                "std_reduction_overlap_pct": cut(p["std_overlap_N"], c["std_overlap_N"]),
+                "std_reduction_open_pct": cut(p["std_open_N"], c["std_open_N"])})
+    return out
 
 
 def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: list, trust_pickle: bool,
@@ -301,7 +329,7 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
         for i, s in enumerate(seeds):
             pas.append(_passive_episode(env_id, kw, speed, cls, s, cache))
             ep = run_episode(env, ctrl, s, _reset_options(env_id, s, speed))
-            con.append(_episode_figures(ep))
+            con.append(_episode_figures(ep, env))
             if i == 0:
                 trace = {"x_m": ep["x_m"].tolist(), "force_N": ep["raw_force_N"].tolist(), "section": list(ep["section"])}
                 if env_id == LINE_ENV_ID:  # the overlaps, shaded in the report's force trace
@@ -333,6 +361,12 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
             traces.append({"case": case["name"], "speed_kmh": v, "track_class": cls, **tr})
     summary = {k: {"mean": float(np.mean([c[k] for c in cases])), "min": float(np.min([c[k] for c in cases])),
                    "max": float(np.max([c[k] for c in cases]))} for k in SCORE_KEYS}
+    with_overlap = [c for c in cases if c.get("std_overlap_N") is not None]
+    for k in REGION_SUMMARY_KEYS:  # over the line rows whose stretch has an overlap
+        vals = [c[k] for c in with_overlap if c.get(k) is not None]
+        if vals:
+            summary[k] = {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals)),
+                          "rows": len(vals)}
     by_speed = {}
     for c in cases:
         by_speed.setdefault(c["speed_kmh"], []).append(c["std_reduction_pct"])
@@ -358,9 +392,24 @@ def format_card(card: dict) -> str:
     if len(card["summary"]["by_speed"]) > 1:
         lines.append("per speed: " + ", ".join(f"{v} km/h {r['mean']:.1f} % (worst {r['min']:.1f} %)"
                                               for v, r in card["summary"]["by_speed"].items()))
+    region = _region_sentence(card["summary"])
+    if region:
+        lines.append(region)
     if card["seeds_in_training_range"]:
         lines.append(f"warning: seeds inside the training range scored: {card['seeds_in_training_range']}")
     return "\n".join(lines)
+
+
+def _region_sentence(summary: dict) -> str | None:
+    """One line on where the σ left is (line rows with overlaps), or None."""
+    if "std_reduction_overlap_pct" not in summary:
+        return None
+    ov, op = summary["std_reduction_overlap_pct"], summary.get("std_reduction_open_pct")
+    var, pvar = summary["overlap_var_pct"], summary["passive_overlap_var_pct"]
+    open_txt = f", on the open line {op['mean']:.1f} %" if op else ""
+    return (f"σ reduction in the overlaps: mean {ov['mean']:.1f} % (worst {ov['min']:.1f} %){open_txt}; the overlaps "
+            f"hold {var['mean']:.0f} % of σ² (passive {pvar['mean']:.0f} %); means over the {ov['rows']} "
+            f"row{'s' if ov['rows'] != 1 else ''} whose stretch has an overlap")
 
 
 def write_card(card: dict, traces: list, out_dir) -> list[Path]:
@@ -368,7 +417,8 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_json(out / "scorecard.json", card)]
-    keys = ["case", "speed_kmh", "track_class", "line", "line_seed", "actuator", "pantograph", "episodes", *SCORE_KEYS]
+    keys = ["case", "speed_kmh", "track_class", "line", "line_seed", "actuator", "pantograph", "episodes", *SCORE_KEYS,
+            *REGION_KEYS]
     paths.append(write_text(out / "scorecard.csv", csv_text(keys, [[c[k] for k in keys] for c in card["cases"]])))
     from cpvt_train.evaluate import reduction_plot
 
@@ -406,6 +456,10 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
                   f"| {c['command_limit_pct']:.1f} |")
     s = card["summary"]["std_reduction_pct"]
     md += ["", f"σ reduction over the suite: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", ""]
+    region = _region_sentence(card["summary"])
+    if region:
+        md += [region + " (σ of the 20 Hz force about the stretch mean, overlaps from "
+               "their first to their last mast; `std_overlap_N`, `std_open_N` per row in the JSON and CSV).", ""]
     if len(card["summary"]["by_speed"]) > 1:
         md += ["| speed (km/h) | mean Δσ (%) | worst Δσ (%) |", "|---:|---:|---:|"]
         md += [f"| {v} | {r['mean']:.1f} | {r['min']:.1f} |" for v, r in card["summary"]["by_speed"].items()]

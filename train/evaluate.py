@@ -35,7 +35,38 @@ def _hf_rms(f: np.ndarray, dt: float, cutoff: float = 20.0) -> float:
     return float(np.sqrt(np.mean(sosfiltfilt(sos, f) ** 2)))
 
 
-def _episode_figures(ep: dict) -> dict:
+def overlap_figures(ep: dict, env) -> dict:
+    """Where on a generated line an episode's σ is: the 20 Hz force (the env's analysis filter,
+    as its metrics) over the controlled stretch, split into the overlaps (each from its first to
+    its last mast, the line database's ``overlaps``) and the open line. ``std_overlap_N`` and
+    ``std_open_N`` (N) are both taken about the stretch mean, so that ``std_N² = w std_overlap_N²
+    + (1 - w) std_open_N²`` with ``w`` = ``overlap_pct`` / 100, the overlaps' share of the
+    stretch's samples; ``overlap_var_pct``: the overlaps' share of ``std_N²`` (%). Where the
+    stretch has no overlap (or no open line) that σ is None. Empty off the line env."""
+    from cpvt_env.analysis import lowpass
+    from cpvt_env.envs import is_line_env
+
+    u = env.unwrapped
+    if not is_line_env(u):
+        return {}
+    fc = u.sim_cfg["filter"]
+    filt = lowpass(np.asarray(ep["raw_force_N"], float), ep["dt"], fc["cutoff_Hz"], fc["order"], fc["zero_phase"])
+    x = np.asarray(ep["x_m"])
+    xa, xb = ep["section"]
+    sel = (x >= xa) & (x <= xb)
+    xs, d = x[sel], filt[sel] - filt[sel].mean()
+    ov = np.zeros(len(xs), bool)
+    for a, b, _ in u.line.overlaps:
+        ov |= (xs >= a) & (xs <= b)
+    rms = lambda v: float(np.sqrt(np.mean(v**2))) if len(v) else None  # noqa: E731
+    total = float(np.sum(d**2))
+    return {"overlap_pct": float(100.0 * ov.mean()), "std_overlap_N": rms(d[ov]), "std_open_N": rms(d[~ov]),
+            "overlap_var_pct": float(100.0 * np.sum(d[ov] ** 2) / total) if total > 0 else 0.0}
+
+
+def _episode_figures(ep: dict, env=None) -> dict:
+    """The figures of one episode (``env``: the env it ran on; a line env adds
+    :func:`overlap_figures`)."""
     m = ep["metrics"]
     xa, xb = ep["section"]
     sel = (ep["x_m"] >= xa) & (ep["x_m"] <= xb)
@@ -48,6 +79,7 @@ def _episode_figures(ep: dict) -> dict:
         "saturation_pct": float(100.0 * np.mean(np.abs(f) >= 0.999 * ep["max_force_N"])) if len(f) else 0.0,
         "command_saturation_pct": float(100.0 * np.mean(np.abs(ep["command_N"]) >= 0.999 * ep["max_force_N"]))
         if len(ep["command_N"]) else 0.0,
+        **(overlap_figures(ep, env) if env is not None else {}),
     }
 
 
