@@ -359,14 +359,12 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
         if case["name"] not in seen and tr is not None:
             seen.add(case["name"])
             traces.append({"case": case["name"], "speed_kmh": v, "track_class": cls, **tr})
-    summary = {k: {"mean": float(np.mean([c[k] for c in cases])), "min": float(np.min([c[k] for c in cases])),
-                   "max": float(np.max([c[k] for c in cases]))} for k in SCORE_KEYS}
+    summary = {k: _stats([c[k] for c in cases]) for k in SCORE_KEYS}
     with_overlap = [c for c in cases if c.get("std_overlap_N") is not None]
     for k in REGION_SUMMARY_KEYS:  # over the line rows whose stretch has an overlap
         vals = [c[k] for c in with_overlap if c.get(k) is not None]
         if vals:
-            summary[k] = {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals)),
-                          "rows": len(vals)}
+            summary[k] = dict(_stats(vals), rows=len(vals))
     by_speed = {}
     for c in cases:
         by_speed.setdefault(c["speed_kmh"], []).append(c["std_reduction_pct"])
@@ -376,6 +374,11 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
             "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop - 1],
             "seeds_in_training_range": sorted(set(flagged)), "cases": cases, "summary": summary}
     return card, traces
+
+
+def _stats(vals: list) -> dict:
+    """Mean, min and max of a summary's figures."""
+    return {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals))}
 
 
 def format_card(card: dict) -> str:
