@@ -133,7 +133,7 @@ class LineFeedforwardController(Controller):
         self.fill_unseen = bool(fill_unseen)
         self._given_classes = None if classes_m is None else np.array(classes_m, float)
         self._given_halfwidth = class_halfwidth_m
-        self.span_index = -1  # index of span_length in the observation (the layout appends it last)
+        self.span_index = -1  # index of span_length in the observation (set from the env's layout by fit/load)
         self._span_scale = 60.0  # its scale, m (read from the env's layout at fit)
         self.history: list[float] = []
         self._set_classes(self._given_classes if classes_m is not None else np.zeros(0), 0.0)

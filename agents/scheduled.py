@@ -53,7 +53,7 @@ KIND = "catenary_scheduled"
 FEATURE = "nonuniformity_pct"
 # the env options that set which observation elements there are and what they mean
 LAYOUT_OPTIONS = ("preview_m", "section_progress", "span_length", "wave_speed_ratio", "displacement_reference",
-                  "preview_scale")
+                  "preview_scale", "overlap_position")
 
 
 @lru_cache(maxsize=32)

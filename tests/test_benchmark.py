@@ -164,7 +164,8 @@ def test_observation_options_leave_the_passive_physics(env_id, kw):
     from cpvt_train.benchmark import NOT_PHYSICS
 
     obs_only = {"preview_m": [2.0, 4.0], "preview_scale": "line_rms", "section_progress": True, "span_length": True,
-                "wave_speed_ratio": True, "displacement_reference": "run_in", "target_force_N": 110.0}
+                "wave_speed_ratio": True, "displacement_reference": "run_in", "target_force_N": 110.0,
+                "overlap_position": True}
     assert set(obs_only) <= NOT_PHYSICS
     eps = [run_episode(gym.make(env_id, **dict(kw, **extra)), PassiveController(), 1000)
            for extra in ({}, obs_only)]

@@ -452,6 +452,74 @@ def test_wave_speed_ratio_element():
         gym.make("cpvt_env/ActivePantograph-v0", wave_speed_ratio=1)
 
 
+def test_overlap_position_elements():
+    """``overlap_position=True`` appends ``in_overlap`` and ``overlap_progress`` after
+    ``span_length``. Reference: the line's sections, independently of the overlap list; a
+    point is in an overlap when two sections hold it, and the overlap of sections k and k + 1
+    runs from section k + 1's first mast to section k's last. In the episode the elements are
+    those at the measured position, and every other element is the env's without the option."""
+    kw = dict(FAST, line="realistic", line_length_m=2000.0, speed_kmh=300.0, span_length=True, episode_m=150.0,
+              position_error_m=0.3)
+    on = ActivePantographLineEnv(overlap_position=True, **kw)
+    off = ActivePantographLineEnv(**kw)
+    assert [e.name for e in on.layout.elements][-3:] == ["span_length", "in_overlap", "overlap_progress"]
+    assert len(on.layout) == len(off.layout) + 2
+    for seed in range(40):  # the first episode whose 150 m stretch enters an overlap
+        o1, _ = on.reset(seed=seed)
+        x0 = on.measured_position(on.sim.measurements(on._ctrl).x_m)
+        if any(x0 - 100.0 < a < x0 + 100.0 for a, _, _ in on.line.overlaps):
+            break
+    o0, _ = off.reset(seed=seed)
+    line = on.line
+    grid = np.concatenate([np.linspace(line.masts_m[0] + 0.01, line.masts_m[-1] - 0.01, 4001),
+                           [a for a, _, _ in line.overlaps]])
+    inside = 0
+    for x in grid:
+        secs = line.section_at(float(x))
+        got = on._overlap_place(float(x))
+        k = min(secs)
+        if len(secs) == 2 and x < line.sections[k].end_m:  # from the first mast, to before the last
+            a, b = line.sections[k + 1].start_m, line.sections[k].end_m
+            assert got == pytest.approx((1.0, (x - a) / (b - a)), abs=1e-12)
+            inside += 1
+        else:
+            assert got == (0.0, 0.0)
+    assert 0 < inside < len(grid)
+    seen, done, t = [], False, 0
+    while not done:
+        assert np.array_equal(o1[:-2], o0)
+        x = on.measured_position(on.sim.measurements(on._ctrl).x_m)
+        assert tuple(o1[-2:]) == pytest.approx(on._overlap_place(x), abs=1e-6)
+        seen.append(tuple(o1[-2:]))
+        a = np.array([0.3 * math.sin(t / 5)], np.float32)
+        o1, _, done, trunc, _ = on.step(a)
+        o0, *_ = off.step(a)
+        done, t = done or trunc, t + 1
+    prog = [p for i, p in seen if i == 1.0]
+    assert len(prog) > 10 and np.all(np.diff(prog) > 0)  # entered an overlap and moved through it
+    with pytest.raises(ValueError, match="overlap_position"):
+        ActivePantographLineEnv(**dict(FAST, overlap_position="yes"))
+
+
+def test_overlap_position_on_the_catenary_env_is_zero():
+    """The catenary env is one tension section: ``overlap_position=True`` appends two zeros and
+    leaves every other element, ``wave_speed_ratio`` and ``span_length`` included, in place."""
+    kw = dict(speed_kmh=300.0, span_length=True, wave_speed_ratio=True, section_progress=True)
+    on = gym.make("cpvt_env/ActivePantograph-v0", overlap_position=True, **kw)
+    off = gym.make("cpvt_env/ActivePantograph-v0", **kw)
+    o1, _ = on.reset(seed=1)
+    o0, _ = off.reset(seed=1)
+    names = [e.name for e in on.unwrapped.layout.elements]
+    assert names[-4:] == ["wave_speed_ratio", "span_length", "in_overlap", "overlap_progress"]
+    for _ in range(5):
+        assert np.array_equal(o1[:-2], o0) and not o1[-2:].any()
+        assert o1[names.index("span_length")] * 60.0 == pytest.approx(on.unwrapped._span, rel=1e-6)
+        o1, *_ = on.step(np.array([0.2], np.float32))
+        o0, *_ = off.step(np.array([0.2], np.float32))
+    with pytest.raises(ValueError, match="overlap_position"):
+        gym.make("cpvt_env/ActivePantograph-v0", overlap_position=1)
+
+
 def _preview_run(env_id, kw, seed):
     env = gym.make(env_id, **kw)
     out = [env.reset(seed=seed)[0]]

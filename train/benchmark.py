@@ -66,7 +66,7 @@ NOT_PHYSICS = {"actuator", "max_force_N", "lag_s", "delay_s", "sensor_noise_N", 
                "target_force_N", "reward_weights", "reward_filter_hz", "preview_m", "section_progress",
                "position_error_m", "final_metrics", "render_mode",
                "odometry_error_pct", "balise_spacing_m", "span_length", "wave_speed_ratio", "displacement_reference",
-               "preview_scale"}
+               "preview_scale", "overlap_position"}
 # a line row's split of σ between the overlaps and the open line (None elsewhere)
 REGION_KEYS = ("overlap_pct", "std_overlap_N", "passive_std_overlap_N", "std_open_N", "passive_std_open_N",
                "overlap_var_pct", "passive_overlap_var_pct", "std_reduction_overlap_pct", "std_reduction_open_pct")

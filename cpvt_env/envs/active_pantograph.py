@@ -40,7 +40,8 @@ and saturation; all are assumptions):
 | 9.. | optional (``preview_m``): static elasticity of the catenary at each preview distance ahead, minus its mean along the span | / mean (``preview_scale="span_mean"``, default), or / mean / its rms along the span (``"line_rms"``: unit rms on every catenary) |
 | next | optional (``section_progress=True``): share of the controlled section's physics steps done, 0 at ``reset`` and 1 at its end (the position along the line is known; time-aware policies need it for the truncated horizon) | - |
 | next | optional (``wave_speed_ratio=True``): train speed over the contact wire's design wave speed sqrt(T / m) (the catenary config's tension and mass per length) | - |
-| last | optional (``span_length=True``): length of the span (the catenary's, m), as the line env gives it, so that controllers of the line env run here too | / 60 m |
+| next | optional (``span_length=True``): length of the span (the catenary's, m), as the line env gives it, so that controllers of the line env run here too | / 60 m |
+| next two | optional (``overlap_position=True``): ``in_overlap`` and ``overlap_progress`` as the line env gives them; always 0 here (the catenary is one tension section, without an overlap), so that controllers of the line env run here too | - |
 
 Bounds are ±``OBS_BOUND`` (100), far outside anything the simulator produces
 (tests check it).
@@ -120,7 +121,8 @@ in one batched compiled call, ``AutoresetMode.SAME_STEP``.
   ``info["reward_force_N"]`` and, at the final step, ``info["command_N_history"]``;
   ``pantographs``, ``spacing_m``, ``controlled_pantograph``, ``reset(options=
   {"speed_kmh"})``, the vector entry point, ``displacement_reference`` and
-  ``wave_speed_ratio`` (2026-12-20), ``preview_scale`` (2026-12-20; their defaults keep the earlier observations). The final run-out was shortened
+  ``wave_speed_ratio`` (2026-12-20), ``preview_scale`` (2026-12-20), ``overlap_position``
+  (2026-12-24; their defaults keep the earlier observations). The final run-out was shortened
   from the rest of the line to the filter's settling time: observations,
   rewards and actuator forces are bit-identical to before, ``info["metrics"]``
   within 1e-7 relative (measured 1e-9 to 4e-9).
@@ -191,7 +193,7 @@ class ActivePantographEnv(gym.Env):
                  span_length=False, catenary_perturbation=None, final_metrics=True, vehicle=None,
                  track="seed_table4", track_class=(1, 2, 3, 4, 5, 6), pantographs=1, spacing_m=200.0,
                  controlled_pantograph="leading", displacement_reference="start", wave_speed_ratio=False,
-                 preview_scale="span_mean", render_mode=None):
+                 preview_scale="span_mean", overlap_position=False, render_mode=None):
         super().__init__()
         # every option through one validation layer (cpvt_env/envs/options.py) before anything is built
         from .options import validate_env_options
@@ -268,8 +270,12 @@ class ActivePantographEnv(gym.Env):
         self.wave_speed_ratio = bool(wave_speed_ratio)
         self.preview_scale = preview_scale
         self._wave_speed = contact_wire_wave_speed(self.cat_cfg)  # m/s, the design value
+        self.overlap_position = bool(overlap_position)  # its elements stay 0: no overlap on this catenary
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
-                                        self.span_length, self.wave_speed_ratio)
+                                        self.span_length, self.wave_speed_ratio, self.overlap_position)
+        names = [e.name for e in self.layout.elements]
+        self._ws_index = names.index("wave_speed_ratio") if self.wave_speed_ratio else None
+        self._span_index = names.index("span_length") if self.span_length else None
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self._run_out_steps = run_out_steps(self.sim_cfg["filter"], self.system.dt)
         v_max = max(speed_kmh) if isinstance(speed_kmh, (tuple, list)) else speed_kmh
@@ -478,7 +484,7 @@ class ActivePantographEnv(gym.Env):
         x = m.x_m + self._x_err  # measured position
         ph = 2 * math.pi * (x % self._span) / self._span
         sc = self.layout.scales
-        o = np.empty(len(self.layout), np.float32)
+        o = np.zeros(len(self.layout), np.float32)
         o[0] = (self._measured_force(m.contact_force_N) - self.target) / sc[0]
         o[1] = (m.head_disp_m - self._disp_ref[0]) / sc[1]
         o[2] = m.head_vel_m_s / sc[2]
@@ -495,10 +501,10 @@ class ActivePantographEnv(gym.Env):
         if self.section_progress:
             o[9 + len(self.preview_m)] = min(1.0, (self.sim.steps_done - self._start_step)
                                              / max(self._end_step - self._start_step, 1))
-        if self.wave_speed_ratio:
-            o[len(o) - 1 - int(self.span_length)] = self.speed_kmh / 3.6 / self._wave_speed
-        if self.span_length:
-            o[-1] = self._span / sc[-1]
+        if self._ws_index is not None:
+            o[self._ws_index] = self.speed_kmh / 3.6 / self._wave_speed
+        if self._span_index is not None:
+            o[self._span_index] = self._span / sc[self._span_index]
         return o
 
     def _info(self, reward: float, terms: dict) -> dict:

@@ -50,6 +50,9 @@ option                        default             meaning
 ``span_length``               ``False``           append the length of the span the measured position is in
 ``wave_speed_ratio``          ``False``           append the speed over the design contact wire's wave speed
                                                   sqrt(T / m) (the line config's catenary: the line database)
+``overlap_position``          ``False``           append ``in_overlap`` (1 from an overlap's first to its last mast,
+                                                  else 0) and ``overlap_progress`` (the share of it passed), at
+                                                  the measured position (the line database's overlaps)
 ``displacement_reference``    ``"start"``         observed head/frame displacement from the static state at the
                                                   start, or ``"run_in"``: from their mean over the run-in's
                                                   second half (the catenary env's option of the same name)
@@ -151,7 +154,7 @@ from ..line_sim import LineSimulation
 from ..pantograph import build_pantograph
 from ..simulation import ActuatorSpec, contact_wire_wave_speed, resolve_configs
 from .active_pantograph import ACTUATOR_PRESETS, F_SCALE, OBS_BOUND, ActivePantographEnv, run_out_steps
-from .observation import ObservationLayout
+from .observation import SPAN_SCALE_M, ObservationLayout
 from .options import check_displacement_reference, check_preview_scale, preview_rms
 
 RESET_OPTIONS = frozenset({"line_seed", "speed_kmh", "line_index"})
@@ -234,7 +237,8 @@ class ActivePantographLineEnv(gym.Env):
                  odometry_error_pct=0.0, balise_spacing_m=None, preview_m=(), section_progress=False,
                  span_length=False, actuator_ranges=None, final_metrics=True, line_seed=None, episode_km=None,
                  pantographs=1, spacing_m=200.0, controlled_pantograph="leading", line_weights=None,
-                 displacement_reference="start", wave_speed_ratio=False, preview_scale="span_mean"):
+                 displacement_reference="start", wave_speed_ratio=False, preview_scale="span_mean",
+                 overlap_position=False):
         super().__init__()
         self.line_cfgs, self.line_weights = line_mix(line, line_weights)
         self.line_index = 0
@@ -326,8 +330,11 @@ class ActivePantographLineEnv(gym.Env):
         if not isinstance(wave_speed_ratio, (bool, np.bool_)):
             raise ValueError(f"wave_speed_ratio must be true or false, got {wave_speed_ratio!r}")
         self.wave_speed_ratio = bool(wave_speed_ratio)
+        if not isinstance(overlap_position, (bool, np.bool_)):
+            raise ValueError(f"overlap_position must be true or false, got {overlap_position!r}")
+        self.overlap_position = bool(overlap_position)
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
-                                        self.span_length, self.wave_speed_ratio)
+                                        self.span_length, self.wave_speed_ratio, self.overlap_position)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._run_out = run_out_steps(self.sim_cfg["filter"], dt)
@@ -440,6 +447,9 @@ class ActivePantographLineEnv(gym.Env):
         self._start_step = self.sim.steps_done
         # the episode line's design contact wire (line database)
         self._ws_ratio = self.speed_kmh / 3.6 / contact_wire_wave_speed(self.line_cfg["_catenary"])
+        # the overlaps' first and last masts, m, in line order (line database)
+        ov = np.array([(s, e) for s, e, _ in self.line.overlaps], dtype=float).reshape(-1, 2)
+        self._ov_start, self._ov_end = ov[:, 0], ov[:, 1]
         if self.displacement_reference == "run_in" and self.sim.steps_done < 2:
             raise ValueError(f"displacement_reference='run_in' needs a run-in of 2 physics steps or more; "
                              f"run_in_m = {self.run_in_m:g} m gives {self.sim.steps_done} at {self.speed_kmh:g} km/h")
@@ -540,9 +550,19 @@ class ActivePantographLineEnv(gym.Env):
         if self.wave_speed_ratio:
             o.append(self._ws_ratio)
         if self.span_length:
-            o.append(span / sc[-1])
+            o.append(span / SPAN_SCALE_M)
+        if self.overlap_position:
+            o.extend(self._overlap_place(x))
         o = np.array(o)
         return np.clip(np.nan_to_num(o), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def _overlap_place(self, x: float) -> tuple[float, float]:
+        """``(in_overlap, overlap_progress)`` at position ``x`` (m): 1 and the share passed of
+        the overlap whose first mast <= x < its last mast, else (0, 0)."""
+        k = int(np.searchsorted(self._ov_start, x, side="right")) - 1
+        if k < 0 or x >= self._ov_end[k]:
+            return 0.0, 0.0
+        return 1.0, (x - self._ov_start[k]) / (self._ov_end[k] - self._ov_start[k])
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,

@@ -41,14 +41,15 @@ FIXED = (FORCE_ERROR, HEAD_DISP, HEAD_VEL, FRAME_DISP, FRAME_VEL, ACTUATOR_FORCE
 class ObservationLayout:
     """The layout of one env: the fixed elements, then ``preview_i`` (static elasticity at
     each preview distance, relative to its span mean), ``section_progress``,
-    ``wave_speed_ratio`` and ``span_length`` (the line env's line database) when enabled.
+    ``wave_speed_ratio`` and ``span_length`` (the line env's line database), then
+    ``in_overlap`` and ``overlap_progress`` (``overlap_position``), when enabled.
 
     Parameters: ``max_force_N`` (the actuator element's scale), ``n_preview``,
-    ``section_progress``, ``span_length``, ``wave_speed_ratio``.
+    ``section_progress``, ``span_length``, ``wave_speed_ratio``, ``overlap_position``.
     """
 
     def __init__(self, max_force_N: float, n_preview: int = 0, section_progress: bool = False,
-                 span_length: bool = False, wave_speed_ratio: bool = False):
+                 span_length: bool = False, wave_speed_ratio: bool = False, overlap_position: bool = False):
         els = [e if e is not ACTUATOR_FORCE else ObsElement(5, e.name, float(max_force_N), e.unit, e.doc)
                for e in FIXED]
         for i in range(n_preview):
@@ -64,6 +65,13 @@ class ObservationLayout:
         if span_length:
             els.append(ObsElement(len(els), "span_length", SPAN_SCALE_M, "m",
                                   "length of the span the measured position is in (line database: the surveyed mast spacing)"))
+        if overlap_position:
+            els.append(ObsElement(len(els), "in_overlap", 1.0, "-",
+                                  "1 when the measured position is in an overlap (line database: from its first to "
+                                  "its last mast), else 0"))
+            els.append(ObsElement(len(els), "overlap_progress", 1.0, "-",
+                                  "share of that overlap passed, from 0 at its first mast to just below 1 before its last "
+                                  "(0 outside one)"))
         self.elements = tuple(els)
         self._by_name = {e.name: e for e in els}
         self.scales = np.array([e.scale for e in els])

@@ -195,7 +195,7 @@ def validate_env_options(opts: dict, *, n_stages: int | None = None, vehicle: bo
         if isinstance(p, (str, bytes, dict)) or not hasattr(p, "__iter__"):
             raise EnvOptionError(f"preview_m must be a list of distances in m, got {p!r}")
         out["preview_m"] = tuple(_real(f"preview_m[{i}]", d) for i, d in enumerate(p))
-    for k in ("section_progress", "final_metrics", "span_length", "wave_speed_ratio"):
+    for k in ("section_progress", "final_metrics", "span_length", "wave_speed_ratio", "overlap_position"):
         if k in opts:
             out[k] = _bool(k, opts[k])
     if "displacement_reference" in opts:
