@@ -46,6 +46,7 @@ import copy
 import math
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -323,6 +324,24 @@ class Line:
     @property
     def spans_m(self) -> np.ndarray:
         return np.diff(self.masts_m)
+
+    @cached_property
+    def _overlap_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        ov = np.array([(a, b) for a, b, _ in self.overlaps], dtype=float).reshape(-1, 2)
+        return ov[:, 0], ov[:, 1]
+
+    def overlap_place(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Where positions ``x`` (m, any shape) are in the overlaps: ``(inside, progress)``, of
+        ``x``'s shape. ``inside`` is True from an overlap's first mast up to (not at) its last,
+        ``progress`` the share of that overlap passed there (0 outside one)."""
+        x = np.asarray(x, dtype=float)
+        start, end = self._overlap_bounds
+        if not len(start):
+            return np.zeros(x.shape, bool), np.zeros(x.shape)
+        k = np.searchsorted(start, x, side="right") - 1  # the last overlap starting at or before x
+        kc = np.maximum(k, 0)
+        inside = (k >= 0) & (x < end[kc])
+        return inside, np.where(inside, (x - start[kc]) / (end[kc] - start[kc]), 0.0)
 
     def to_json(self) -> dict:
         """The concrete line as plain JSON data (every dropper, stitch and overlap with its deviations)."""

@@ -38,7 +38,7 @@ def _hf_rms(f: np.ndarray, dt: float, cutoff: float = 20.0) -> float:
 def overlap_figures(ep: dict, env) -> dict:
     """Where on a generated line an episode's σ is: the 20 Hz force (the env's analysis filter,
     as its metrics) over the controlled stretch, split into the overlaps (each from its first to
-    its last mast, the line database's ``overlaps``) and the open line. ``std_overlap_N`` and
+    its last mast, the line database's ``overlap_place``) and the open line. ``std_overlap_N`` and
     ``std_open_N`` (N) are both taken about the stretch mean, so that ``std_N² = w std_overlap_N²
     + (1 - w) std_open_N²`` with ``w`` = ``overlap_pct`` / 100, the overlaps' share of the
     stretch's samples; ``overlap_var_pct``: the overlaps' share of ``std_N²`` (%). Where the
@@ -55,9 +55,7 @@ def overlap_figures(ep: dict, env) -> dict:
     xa, xb = ep["section"]
     sel = (x >= xa) & (x <= xb)
     xs, d = x[sel], filt[sel] - filt[sel].mean()
-    ov = np.zeros(len(xs), bool)
-    for a, b, _ in u.line.overlaps:
-        ov |= (xs >= a) & (xs <= b)
+    ov = u.line.overlap_place(xs)[0]
     rms = lambda v: float(np.sqrt(np.mean(v**2))) if len(v) else None  # noqa: E731
     total = float(np.sum(d**2))
     return {"overlap_pct": float(100.0 * ov.mean()), "std_overlap_N": rms(d[ov]), "std_open_N": rms(d[~ov]),

@@ -273,9 +273,8 @@ class ActivePantographEnv(gym.Env):
         self.overlap_position = bool(overlap_position)  # its elements stay 0: no overlap on this catenary
         self.layout = ObservationLayout(self.actuator["max_force_N"], len(self.preview_m), self.section_progress,
                                         self.span_length, self.wave_speed_ratio, self.overlap_position)
-        names = [e.name for e in self.layout.elements]
-        self._ws_index = names.index("wave_speed_ratio") if self.wave_speed_ratio else None
-        self._span_index = names.index("span_length") if self.span_length else None
+        self._ws_index = self.layout.index("wave_speed_ratio") if self.wave_speed_ratio else None
+        self._span_index = self.layout.index("span_length") if self.span_length else None
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(self.layout),), np.float32)
         self._run_out_steps = run_out_steps(self.sim_cfg["filter"], self.system.dt)
         v_max = max(speed_kmh) if isinstance(speed_kmh, (tuple, list)) else speed_kmh

@@ -447,9 +447,6 @@ class ActivePantographLineEnv(gym.Env):
         self._start_step = self.sim.steps_done
         # the episode line's design contact wire (line database)
         self._ws_ratio = self.speed_kmh / 3.6 / contact_wire_wave_speed(self.line_cfg["_catenary"])
-        # the overlaps' first and last masts, m, in line order (line database)
-        ov = np.array([(s, e) for s, e, _ in self.line.overlaps], dtype=float).reshape(-1, 2)
-        self._ov_start, self._ov_end = ov[:, 0], ov[:, 1]
         if self.displacement_reference == "run_in" and self.sim.steps_done < 2:
             raise ValueError(f"displacement_reference='run_in' needs a run-in of 2 physics steps or more; "
                              f"run_in_m = {self.run_in_m:g} m gives {self.sim.steps_done} at {self.speed_kmh:g} km/h")
@@ -557,12 +554,10 @@ class ActivePantographLineEnv(gym.Env):
         return np.clip(np.nan_to_num(o), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def _overlap_place(self, x: float) -> tuple[float, float]:
-        """``(in_overlap, overlap_progress)`` at position ``x`` (m): 1 and the share passed of
-        the overlap whose first mast <= x < its last mast, else (0, 0)."""
-        k = int(np.searchsorted(self._ov_start, x, side="right")) - 1
-        if k < 0 or x >= self._ov_end[k]:
-            return 0.0, 0.0
-        return 1.0, (x - self._ov_start[k]) / (self._ov_end[k] - self._ov_start[k])
+        """``(in_overlap, overlap_progress)`` at position ``x`` (m), from the line database
+        (:meth:`~cpvt_env.line.Line.overlap_place`)."""
+        inside, progress = self.line.overlap_place(x)
+        return float(inside), float(progress)
 
     def _info(self, terms: dict) -> dict:
         return {"reward_terms": terms, "line_seed": self.line_seed, "speed_kmh": self.speed_kmh,
