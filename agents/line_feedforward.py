@@ -222,6 +222,21 @@ class LineFeedforwardController(Controller):
     def predict(self, obs):
         return np.array([min(1.0, max(-1.0, self.command_N(obs) / self.max_force))], np.float32)
 
+    def commands_ahead_N(self, obs, n: int, dt_s: float) -> np.ndarray:
+        """The commands (N, shape (n,), within the actuator limit) of this step and the next
+        ``n - 1`` steps of ``dt_s`` seconds at the present speed: the table at the phases they
+        reach, wrapping in the current span's table as :meth:`command_N` does for its lead;
+        element 0 is :meth:`command_N` clipped. The force feedback (``kp``) is today's for all."""
+        c, span = self._class_of_obs(obs)
+        out = np.zeros(int(n))
+        if c >= 0 and span > 0:
+            v = decode(obs, SPEED) / 3.6
+            phi = self._phase(obs) + (v * self.lead_s + v * dt_s * np.arange(int(n))) / span
+            out = np.interp((phi % 1.0) * self.bins, np.arange(self.bins + 1), self._rows[c])
+        if self.kp:
+            out -= self.kp * decode(obs, FORCE_ERROR)
+        return np.clip(out, -self.max_force, self.max_force)
+
     def env_options(self) -> dict:
         return {"span_length": True}
 

@@ -42,7 +42,9 @@ def make_controller(name: str, trust_pickle: bool = False, env_id: str | None = 
     ``env_id`` picks the variant a name means on that env: on the line env
     (``cpvt_env/ActivePantographLine-v0``) ``feedforward`` is the ILC table indexed by the line
     database (:class:`~cpvt_agents.line_feedforward.LineFeedforwardController`), fitted on
-    training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span; ``pid``
+    training lines; ``feedforward-adaptive`` (line env only) keeps learning span by span;
+    ``feedforward-adaptive+mpc`` (line env only) adds model-predictive feedback on a model
+    identified from the simulator (:mod:`cpvt_agents.mpc`; ``mpc``: that feedback alone); ``pid``
     takes the gains searched on training lines (Kp 0.2, Kd 0.025 s)."""
     ctrl = _by_name(name, trust_pickle, env_id)
     if env_kwargs is None:
@@ -65,8 +67,18 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
 
         return {"feedforward": LineFeedforwardController, "feedforward+pid": lambda: LineFeedforwardController(kp=0.1),
                 "feedforward-adaptive": AdaptiveLineFeedforward}[name]()
-    if name == "feedforward-adaptive":
-        raise ValueError("feedforward-adaptive runs on the line env only (cpvt_env/ActivePantographLine-v0): "
+    if name == "mpc":
+        from .mpc import MPCController
+
+        return MPCController()
+    if name == "feedforward-adaptive+mpc" and on_line:
+        from .line_feedforward import AdaptiveLineFeedforward
+        from .mpc import MPCController
+
+        # rho, rho_delta: the first grid of studies/mpc_search.py (its second, rho_delta > 0, not run for this one)
+        return MPCController(rho=1.0, rho_delta=0.0, base=AdaptiveLineFeedforward())
+    if name in ("feedforward-adaptive", "feedforward-adaptive+mpc"):
+        raise ValueError(f"{name} runs on the line env only (cpvt_env/ActivePantographLine-v0): "
                          "it learns from span to span of a generated line")
     if name == "feedforward":
         return FeedforwardController()
@@ -108,7 +120,8 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
     if name.endswith((".zip", ".pt")) or "/" in name:
         zoo = _zoo_params(Path(name))
         return SB3Controller(name, trust_pickle=trust_pickle, zoo_params=zoo)
-    raise ValueError(f"unknown controller {name!r} (passive, pid, feedforward, feedforward+pid, feedforward-adaptive, "
+    raise ValueError(f"unknown controller {name!r} (passive, pid, mpc, feedforward, feedforward+pid, feedforward-adaptive, "
+                     "feedforward-adaptive+mpc, "
                      "pretrained (= pretrained-en50318), pretrained-line, pretrained-line-v4, pretrained-line-v3, "
                      "pretrained-line-v2, pretrained-line-v1, pretrained-schedule, a folder with a scheduled.json, or a model path: "
                      "STEM.zip with STEM.policy.pt and STEM.json beside it)")

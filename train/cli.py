@@ -64,7 +64,8 @@ def register(sub, commands: dict) -> None:
 
     e = sub.add_parser("evaluate", help="a controller against passive across speeds and track classes")
     e.add_argument("--controller", required=True,
-                   help="passive, pid, feedforward, feedforward+pid, feedforward-adaptive (lines), pretrained, "
+                   help="passive, pid, mpc, feedforward, feedforward+pid, feedforward-adaptive (lines), "
+                        "feedforward-adaptive+mpc (lines), pretrained, "
                         "pretrained-line, pretrained-line-v4, pretrained-line-v3, pretrained-line-v2, pretrained-line-v1, "
                         "pretrained-schedule, a cpvt train RUN_DIR (its final model), RUN_DIR/eval (best model), a checkpoint "
                         "RUN_DIR/checkpoints/rl_model_N_steps.zip, a model STEM.zip/STEM.policy.pt, or an rl-zoo3 "
