@@ -4,7 +4,8 @@ The ILC fits (:class:`~cpvt_agents.feedforward.FeedforwardController`,
 :class:`~cpvt_agents.line_feedforward.LineFeedforwardController` and what runs one: the
 ``feedforward``, ``feedforward+pid`` and ``feedforward-adaptive`` baselines, a line
 schedule's refit on a catenary env, the residual's base fitted on the line, the schedule
-grid of a residual training config) are constant work for a given env, seed and fit
+grid of a residual training config) and the MPC's identification (:mod:`cpvt_agents.mpc`) are
+constant work for a given env, seed and fit
 setting: 15 episodes, about 100 s at 300 km/h on a line. Inside ``with fit_cache(DIR):`` a
 fit is read from ``DIR`` when it was done before, and stored there otherwise.
 ``cpvt benchmark``, ``cpvt evaluate`` and ``cpvt train`` open such a block on
