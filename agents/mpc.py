@@ -59,28 +59,14 @@ steps, was not run), ``ar_order`` 20.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from cpvt_env.envs.observation import FORCE_ERROR, decode
+from cpvt_env.envs.options import _int, _real  # the env options' number checks
 
 from .base import Controller
 from .fit_cache import cached_fit
-from .line_feedforward import LineFeedforwardController, number_or_nan
-
-
-def _int_at_least(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
-def _number_at_least(name: str, value, lo: float, strict: bool = False) -> float:
-    v = number_or_nan(value)
-    if not math.isfinite(v) or v < lo or (strict and v == lo):
-        raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} {lo:g}, got {value!r}")
-    return v
+from .line_feedforward import LineFeedforwardController
 
 
 def telegraph(rng: np.random.Generator, n: int, amplitude: float, hold_max: int) -> np.ndarray:
@@ -290,19 +276,19 @@ class MPCController(Controller):
     def __init__(self, horizon: int = 20, taps: int = 60, rho: float = 1.0, rho_delta: float = 1.0,
                  id_episodes: int = 3, id_amplitude_N: float = 20.0, id_hold_steps: int = 4,
                  filter_hz: float = 20.0, ar_order: int = 20, base=None, max_force_N: float = 100.0):
-        self.horizon = _int_at_least("horizon", horizon, 1)
-        self.taps = _int_at_least("taps", taps, 2)
-        self.rho = _number_at_least("rho", rho, 0.0)
-        self.rho_delta = _number_at_least("rho_delta", rho_delta, 0.0)
+        self.horizon = _int("horizon", horizon, 1)
+        self.taps = _int("taps", taps, 2)
+        self.rho = _real("rho", rho, nonneg=True)
+        self.rho_delta = _real("rho_delta", rho_delta, nonneg=True)
         if self.rho == 0.0 and self.rho_delta == 0.0:
             raise ValueError("rho and rho_delta: at least one must be > 0 (the cost needs a price on the command)")
-        self.id_episodes = _int_at_least("id_episodes", id_episodes, 2)
-        self.id_amplitude = _number_at_least("id_amplitude_N", id_amplitude_N, 0.0, strict=True)
-        self.id_hold = _int_at_least("id_hold_steps", id_hold_steps, 1)
-        self.filter_hz = _number_at_least("filter_hz", filter_hz, 0.0)
-        self.ar_order = _int_at_least("ar_order", ar_order, 0)
+        self.id_episodes = _int("id_episodes", id_episodes, 2)
+        self.id_amplitude = _real("id_amplitude_N", id_amplitude_N, positive=True)
+        self.id_hold = _int("id_hold_steps", id_hold_steps, 1)
+        self.filter_hz = _real("filter_hz", filter_hz, nonneg=True)
+        self.ar_order = _int("ar_order", ar_order, 0)
         self._filter = None
-        self.max_force = _number_at_least("max_force_N", max_force_N, 0.0, strict=True)
+        self.max_force = _real("max_force_N", max_force_N, positive=True)
         if base is not None and not isinstance(base, LineFeedforwardController):
             raise ValueError(f"base must be a line feedforward (LineFeedforwardController or "
                              f"AdaptiveLineFeedforward), got {type(base).__name__}")

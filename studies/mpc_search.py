@@ -34,6 +34,7 @@ from cpvt_agents import PassiveController
 from cpvt_agents.evaluate_episode import run_episode
 from cpvt_agents.line_feedforward import AdaptiveLineFeedforward
 from cpvt_agents.mpc import MPCController
+from cpvt_train.evaluate import _episode_figures
 
 GRID = [{"rho": rho, "ar_order": ar} for ar in (0, 20) for rho in (0.3, 1.0, 3.0)]
 # a price on the command's steps, added after the first grid's picks chattered at the command limit
@@ -44,10 +45,9 @@ SEEDS = (500, 501)  # episode seeds: the env draws a training line and a start f
 
 
 def _score(env, ctrl) -> dict:
-    eps = [run_episode(env, ctrl, s) for s in SEEDS]
-    limit = [100.0 * float(np.mean(np.abs(e["command_N"]) >= 0.999 * e["max_force_N"])) for e in eps]
-    return {"std_N": [e["metrics"]["std_N"] for e in eps], "loss_pct": [e["metrics"]["loss_pct"] for e in eps],
-            "limit_pct": limit}
+    figs = [_episode_figures(run_episode(env, ctrl, s)) for s in SEEDS]  # the scorecard's own figures
+    return {"std_N": [f["std_N"] for f in figs], "loss_pct": [f["loss_pct"] for f in figs],
+            "limit_pct": [f["command_saturation_pct"] for f in figs]}
 
 
 def main(argv=None) -> int:
