@@ -52,9 +52,11 @@ beyond the 20 Hz band), 3 pairs (2 to fit, 1 held out); ``taps`` 60 (300 ms: the
 response has decayed to about 1 % of its peak), ``horizon`` 20 (100 ms, well past the 15 ms of
 actuator delay and lag). ``max_force_N`` is set from the env at ``fit``. The defaults of
 ``rho``, ``rho_delta`` and ``ar_order`` come from the documented search on training lines
-(``studies/mpc_search.py``, ``docs/control.md``): 1, 1 and 20 alone; over the base (the
-registry's ``feedforward-adaptive+mpc``) ``rho`` 1, ``rho_delta`` 0 (its second grid, the price on
-steps, was not run), ``ar_order`` 20.
+(``studies/mpc_search.py``, ``docs/control.md``): stage 3's pick alone, 1, 10 and 20 (no time
+at the command limit at 250-325 km/h); over the base (the registry's
+``feedforward-adaptive+mpc``) stage 1's, ``rho`` 1, ``rho_delta`` 0, ``ar_order`` 20: stage 3 has no
+pick there (the base alone loses contact on one of its training episodes, and so does every
+candidate), and its lowest sigma is that setting.
 """
 
 from __future__ import annotations
@@ -273,7 +275,7 @@ class MPCController(Controller):
 
     name = "mpc"
 
-    def __init__(self, horizon: int = 20, taps: int = 60, rho: float = 1.0, rho_delta: float = 1.0,
+    def __init__(self, horizon: int = 20, taps: int = 60, rho: float = 1.0, rho_delta: float = 10.0,
                  id_episodes: int = 3, id_amplitude_N: float = 20.0, id_hold_steps: int = 4,
                  filter_hz: float = 20.0, ar_order: int = 20, base=None, max_force_N: float = 100.0):
         self.horizon = _int("horizon", horizon, 1)

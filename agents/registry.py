@@ -75,7 +75,7 @@ def _by_name(name: str, trust_pickle: bool, env_id: str | None):
         from .line_feedforward import AdaptiveLineFeedforward
         from .mpc import MPCController
 
-        # rho, rho_delta: the first grid of studies/mpc_search.py (its second, rho_delta > 0, not run for this one)
+        # rho, rho_delta: stage 1 of studies/mpc_search.py (stage 3 has no pick over the base: agents/mpc.py)
         return MPCController(rho=1.0, rho_delta=0.0, base=AdaptiveLineFeedforward())
     if name in ("feedforward-adaptive", "feedforward-adaptive+mpc"):
         raise ValueError(f"{name} runs on the line env only (cpvt_env/ActivePantographLine-v0): "

@@ -117,8 +117,8 @@ def test_identification_recovers_a_known_linear_plant():
 
 
 def test_closed_loop_on_the_linear_plant_cuts_sigma_and_holding_d_removes_an_offset():
-    env = LinearPlantEnv(offset_N=15.0)
-    ctrl = MPCController(horizon=15, taps=H_TRUE.size, rho=0.01, ar_order=4, filter_hz=0.0).fit(env, seed=0)
+    env = LinearPlantEnv(offset_N=15.0)  # the settings pinned here, not the line defaults (searched on lines)
+    ctrl = MPCController(horizon=15, taps=H_TRUE.size, rho=0.01, rho_delta=1.0, ar_order=4, filter_hz=0.0).fit(env, seed=0)
 
     def errors(c):
         if c is not None:
@@ -133,7 +133,7 @@ def test_closed_loop_on_the_linear_plant_cuts_sigma_and_holding_d_removes_an_off
     passive, active = errors(None), errors(ctrl)
     assert active.std() < 0.75 * passive.std(), (active.std(), passive.std())
     # the disturbance held constant (ar_order 0): offset-free, the 15 N offset is removed
-    held = MPCController(horizon=15, taps=H_TRUE.size, rho=0.01, ar_order=0, filter_hz=0.0).fit(env, seed=0)
+    held = MPCController(horizon=15, taps=H_TRUE.size, rho=0.01, rho_delta=1.0, ar_order=0, filter_hz=0.0).fit(env, seed=0)
     assert abs(errors(held).mean()) < 0.5 < abs(passive.mean())
 
 
