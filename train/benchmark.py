@@ -39,6 +39,9 @@ baselines, a line schedule's refit on a catenary env, a residual's base fitted o
 line) are cached in ``DIR/fits`` by :mod:`cpvt_agents.fit_cache`: a suite's fits are
 done once, and shared by controllers whose rows build the same env and fit the same
 table (``feedforward`` and ``feedforward-adaptive``).
+
+``cases`` (``--cases``) runs a selection of the suite's cases (:func:`select_cases`); the card's
+``cases_selected`` names them (None for the whole suite) and its summary is over them only.
 """
 
 from __future__ import annotations
@@ -141,6 +144,38 @@ def load_suite(name_or_path: str) -> dict:
             raise ConfigError(f"{where}.pantograph is {c['pantograph']!r} but env_kwargs.controlled_pantograph is "
                               f"{controlled!r}: the scorecard reports the controlled pantograph")
     return cfg
+
+
+def select_cases(suite: dict, names) -> dict:
+    """The suite with only the cases ``names`` (texts; kept in the suite's order), for
+    ``--cases``: a one-line :class:`InputError` for an empty, repeated or unknown name, listing
+    the suite's cases."""
+    have = [c["name"] for c in suite["cases"]]
+    names = list(names)
+    if not names or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
+        raise InputError(f"--cases must name distinct cases of suite {suite['name']} ({', '.join(have)}), got "
+                         f"{','.join(map(str, names))!r}")
+    unknown = [n for n in names if n not in have]
+    if unknown:
+        raise InputError(f"--cases: suite {suite['name']} has no case {', '.join(map(repr, unknown))} "
+                         f"(its cases: {', '.join(have)})")
+    return dict(suite, cases=[c for c in suite["cases"] if c["name"] in names])
+
+
+def runnable_cases(controller: str, suite: dict, trust_pickle: bool = False) -> tuple[list[str], dict]:
+    """(the names of the suite's cases ``controller`` builds for, {skipped case: the one-line
+    reason}): a controller for the line env only is refused on catenary-env cases."""
+    from cpvt_agents import make_controller
+
+    ok, skipped = [], {}
+    for case in suite["cases"]:
+        try:
+            make_controller(controller, trust_pickle, case["env"], _case_options(case))
+        except (FileNotFoundError, ValueError) as exc:
+            skipped[case["name"]] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            continue
+        ok.append(case["name"])
+    return ok, skipped
 
 
 def _rows(suite: dict):
@@ -342,11 +377,18 @@ def benchmark_row(controller_name: str, case: dict, speed: float, cls, seeds: li
 
 
 def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: bool = False, jobs: int = 1,
-              backend: str = "local", ray_address=None, cache_dir: str | None = None) -> tuple[dict, list]:
-    """The scorecard of ``controller_name`` on the suite (see the module doc) and one force trace per case."""
+              backend: str = "local", ray_address=None, cache_dir: str | None = None,
+              cases=None) -> tuple[dict, list]:
+    """The scorecard of ``controller_name`` on the suite (see the module doc) and one force trace per case.
+    ``cases``: the names of the suite's cases to run (:func:`select_cases`); default all. The card's
+    ``cases_selected`` records them (None: the whole suite), and its summary is over them only."""
     from cpvt_env.parallel import run_tasks
 
     suite = load_suite(suite_name)
+    cases_run = None
+    if cases is not None:
+        suite = select_cases(suite, cases)
+        cases_run = [c["name"] for c in suite["cases"]]
     tasks, flagged = [], []
     for case, v, cls in _rows(suite):
         s = list(seeds) if seeds is not None else [TEST_SEEDS.start + i for i in range(case["episodes"])]
@@ -372,7 +414,8 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
                            for v, r in sorted(by_speed.items())}
     card = {"suite": suite["name"], "description": suite.get("description", ""), "controller": controller_name,
             "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop - 1],
-            "seeds_in_training_range": sorted(set(flagged)), "cases": cases, "summary": summary}
+            "seeds_in_training_range": sorted(set(flagged)),
+            "cases_selected": cases_run, "cases": cases, "summary": summary}
     return card, traces
 
 
@@ -391,7 +434,7 @@ def format_card(card: dict) -> str:
                 c["command_limit_pct"]]
         lines.append("  ".join(f"{v:>12.2f}" if isinstance(v, float) else f"{str(v):>12}" for v in vals))
     s = card["summary"]["std_reduction_pct"]
-    lines.append(f"σ reduction: mean {s['mean']:.1f} %, min {s['min']:.1f} %")
+    lines.append(f"σ reduction: mean {s['mean']:.1f} %, min {s['min']:.1f} %{_selection_note(card)}")
     if len(card["summary"]["by_speed"]) > 1:
         lines.append("per speed: " + ", ".join(f"{v} km/h {r['mean']:.1f} % (worst {r['min']:.1f} %)"
                                               for v, r in card["summary"]["by_speed"].items()))
@@ -401,6 +444,12 @@ def format_card(card: dict) -> str:
     if card["seeds_in_training_range"]:
         lines.append(f"warning: seeds inside the training range scored: {card['seeds_in_training_range']}")
     return "\n".join(lines)
+
+
+def _selection_note(card: dict) -> str:
+    """' (cases X, Y only)' for a card of a selection of its suite's cases, else ''."""
+    sel = card.get("cases_selected")
+    return f" (cases {', '.join(sel)} only)" if sel else ""
 
 
 def _region_sentence(summary: dict) -> str | None:
@@ -458,7 +507,7 @@ def write_card(card: dict, traces: list, out_dir) -> list[Path]:
                   f"| {c['loss_pct']:.2f} | {c['actuator_rms_N']:.1f} / {c['actuator_hf_rms_N']:.1f} "
                   f"| {c['command_limit_pct']:.1f} |")
     s = card["summary"]["std_reduction_pct"]
-    md += ["", f"σ reduction over the suite: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", ""]
+    md += ["", f"σ reduction over the suite{_selection_note(card)}: mean {s['mean']:.1f} %, worst {s['min']:.1f} %.", ""]
     region = _region_sentence(card["summary"])
     if region:
         md += [region + " (σ of the 20 Hz force about the stretch mean, overlaps from "

@@ -102,6 +102,9 @@ def register(sub, commands: dict) -> None:
     b.add_argument("--seeds", default=None, metavar="A-B|A,B,..",
                    help="episode seeds instead of the suite's test seeds (1000000..); seeds in the training range "
                         "are scored but flagged")
+    b.add_argument("--cases", default=None, metavar="NAME,..",
+                   help="run only these cases of the suite (e.g. its line cases for a controller that runs on the "
+                        "line env only); the summary is over them")
     _add_cache(b, "the passive runs and the feedforward fits")
     b.add_argument("--out", default="runs/benchmark", help="output directory")
     b.add_argument("--json", action="store_true", help="print the scorecard JSON to stdout")
@@ -129,12 +132,16 @@ def _seed_list(text: str) -> list[int]:
 
 
 def _cmd_benchmark(args) -> int:
-    from cpvt_train.benchmark import benchmark, format_card, load_suite, write_card
+    from cpvt_train.benchmark import benchmark, format_card, load_suite, select_cases, write_card
 
     if args.ray_address and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
     cache = _cache_dir(args)
     suite = load_suite(args.suite)  # one-line errors before any work
+    cases = None
+    if args.cases is not None:
+        cases = [n.strip() for n in args.cases.split(",")]
+        suite = select_cases(suite, cases)
     seeds = _seed_list(args.seeds) if args.seeds is not None else None
     from cpvt_agents import make_controller
     from cpvt_train.benchmark import _case_options, controller_options
@@ -143,7 +150,9 @@ def _cmd_benchmark(args) -> int:
         try:
             ctrl = make_controller(args.controller, args.trust_pickle, case["env"], _case_options(case))
         except (FileNotFoundError, ValueError) as exc:
-            raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            hint = _cases_hint(args, suite, case)
+            raise InputError(f"case {case['name']}: {msg}{hint}" if hint else msg) from None
         kw = dict(controller_options(ctrl, case["env"]), **_case_options(case))
         if kw.get("final_metrics") is False:
             raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
@@ -154,12 +163,22 @@ def _cmd_benchmark(args) -> int:
             raise InputError(f"case {case['name']}: {exc}") from None
     try:
         card, traces = benchmark(args.controller, args.suite, seeds, args.trust_pickle, args.jobs, args.backend,
-                                 args.ray_address, cache)
+                                 args.ray_address, cache, cases)
     except (FileNotFoundError, ValueError) as exc:
         raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
     paths = write_card(card, traces, args.out)
     print(json.dumps(card, indent=2) if args.json else format_card(card) + "\nwrote " + ", ".join(map(str, paths)))
     return EXIT_OK
+
+
+def _cases_hint(args, suite: dict, failed: dict) -> str:
+    """Where the controller builds on some of the suite's cases but not on ``failed`` (a
+    controller for the line env only, on a suite that mixes envs): the ``--cases`` that runs
+    those; else ''."""
+    from cpvt_train.benchmark import runnable_cases
+
+    ok, _ = runnable_cases(args.controller, suite, args.trust_pickle)
+    return f" (--cases {','.join(ok)} runs the cases it can)" if ok else ""
 
 
 def _cmd_train(args) -> int:
