@@ -19,3 +19,10 @@ class InputError(CpvtError, ValueError):
 
 class SimulationError(CpvtError, RuntimeError):
     """The time integration failed: numerical blow-up or a non-converged iteration."""
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of ``exc``'s message, or its type's name when it has none: what a
+    one-line refusal prints of an error raised below it."""
+    text = str(exc)
+    return text.splitlines()[0] if text.strip() else type(exc).__name__

@@ -11,7 +11,7 @@ import yaml
 
 from cpvt_env.cli import main
 from cpvt_env.errors import InputError
-from cpvt_train.benchmark import TEST_SEEDS, benchmark, load_suite, select_cases
+from cpvt_train.benchmark import TEST_SEEDS, benchmark, load_suite, parse_names, select_cases
 from cpvt_train.compare import comparison, comparison_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,9 +34,14 @@ def test_select_cases_refuses_what_the_suite_has_not(tmp_path):
     suite = load_suite(_mixed_suite(tmp_path))
     assert [c["name"] for c in select_cases(suite, ["line", "span"])["cases"]] == ["span", "line"]  # suite order
     for bad, msg in ((["nope"], "has no case 'nope' \\(its cases: span, line\\)"), (["span", "span"], "distinct"),
-                     ([], "distinct"), ([""], "distinct")):
+                     ([], "distinct"), ([""], "distinct"), ("line", "a list of distinct case names")):
         with pytest.raises(InputError, match=msg):
             select_cases(suite, bad)
+    assert parse_names(" span , line", "--cases") == ["span", "line"]
+    for text, msg in (("a,,b", "--cases: an empty name in 'a,,b'"), (" , ", "an empty name"), ("", "an empty name"),
+                      ("a,b,a", "--cases: 'a' given twice in 'a,b,a'")):
+        with pytest.raises(InputError, match=msg):
+            parse_names(text, "--cases")
 
 
 def test_benchmark_of_selected_cases(tmp_path, capsys):
@@ -45,12 +50,15 @@ def test_benchmark_of_selected_cases(tmp_path, capsys):
     path = _mixed_suite(tmp_path)
     card, _ = benchmark("pid", path, cache_dir=None, cases=["span"])
     assert [c["case"] for c in card["cases"]] == ["span"] and card["cases_selected"] == ["span"]
-    full, _ = benchmark("pid", path, cache_dir=None)
+    full, _ = benchmark("pid", path, cache_dir=None, cases=["line", "span"])  # every case named: the whole suite
     assert full["cases_selected"] is None and full["cases"][0] == card["cases"][0]  # the same row, bit for bit
     assert main(["benchmark", "--controller", "feedforward-adaptive", "--suite", path, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "case span: feedforward-adaptive runs on the line env only" in err and "(--cases line runs" in err
     assert err.count("\n") == 1 and not (tmp_path / "o").exists()
+    assert main(["benchmark", "--controller", "feedforward-adaptive", "--suite", path, "--cases", "span",
+                 "--out", str(tmp_path / "o")]) == 2  # the hint names the suite's other cases, not the selection's
+    assert "(--cases line runs" in capsys.readouterr().err
     assert main(["benchmark", "--controller", "pid", "--suite", path, "--cases", "span,x", "--out",
                  str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
@@ -103,4 +111,9 @@ def test_scorecards_study_runs_what_each_controller_can(tmp_path):
     md = (out / "scorecards.md").read_text()
     assert "| span | 300 | - |" in md and md.count("–") == 1 and "`feedforward-adaptive`: cases line only" in md
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert again.returncode == 2 and "pass --overwrite" in again.stderr and again.stderr.count("error") == 1
+    assert again.returncode == 2 and "pass --overwrite" in again.stderr and again.stderr.count("\n") == 1
+    assert json.loads((out / "scorecards.json").read_text()) == record  # left as it was
+    bad = subprocess.run(cmd[:3] + ["nosuch", *cmd[4:-1], str(tmp_path / "other")], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 2 and bad.stderr.startswith("error: --controllers: unknown controller 'nosuch'")
+    assert bad.stderr.count("\n") == 1 and not (tmp_path / "other").exists()

@@ -57,7 +57,7 @@ from matplotlib.figure import Figure
 import cpvt_env
 from cpvt_env import LINE_ENV_ID
 from cpvt_env.config import config_root, read_yaml_file
-from cpvt_env.errors import ConfigError, InputError
+from cpvt_env.errors import ConfigError, InputError, first_line
 from cpvt_env.fingerprint import content_hash, runtime
 from cpvt_env.io import csv_text, savefig, write_json, write_text
 
@@ -146,15 +146,27 @@ def load_suite(name_or_path: str) -> dict:
     return cfg
 
 
+def parse_names(text: str, option: str) -> list[str]:
+    """The comma-separated names of ``option`` (``--cases``, ``--controllers``, ...), stripped; a
+    one-line :class:`InputError` for an empty or a repeated name, echoing ``text``."""
+    names = [n.strip() for n in str(text).split(",")]
+    if not all(names):
+        raise InputError(f"{option}: an empty name in {text!r} (give NAME or NAME,NAME,..)")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"{option}: {', '.join(map(repr, twice))} given twice in {text!r}")
+    return names
+
+
 def select_cases(suite: dict, names) -> dict:
-    """The suite with only the cases ``names`` (texts; kept in the suite's order), for
-    ``--cases``: a one-line :class:`InputError` for an empty, repeated or unknown name, listing
-    the suite's cases."""
+    """The suite with only the cases ``names`` (a list of texts; kept in the suite's order), for
+    ``--cases``: a one-line :class:`InputError` for anything else, or for a name the suite has
+    not, listing the suite's cases."""
     have = [c["name"] for c in suite["cases"]]
-    names = list(names)
-    if not names or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
-        raise InputError(f"--cases must name distinct cases of suite {suite['name']} ({', '.join(have)}), got "
-                         f"{','.join(map(str, names))!r}")
+    if isinstance(names, str) or not isinstance(names, (list, tuple)) or not names \
+            or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
+        raise InputError(f"cases must be a list of distinct case names of suite {suite['name']} "
+                         f"({', '.join(have)}), got {names!r}")
     unknown = [n for n in names if n not in have]
     if unknown:
         raise InputError(f"--cases: suite {suite['name']} has no case {', '.join(map(repr, unknown))} "
@@ -164,7 +176,8 @@ def select_cases(suite: dict, names) -> dict:
 
 def runnable_cases(controller: str, suite: dict, trust_pickle: bool = False) -> tuple[list[str], dict]:
     """(the names of the suite's cases ``controller`` builds for, {skipped case: the one-line
-    reason}): a controller for the line env only is refused on catenary-env cases."""
+    reason}), both in the suite's order: a controller for the line env only is refused on
+    catenary-env cases."""
     from cpvt_agents import make_controller
 
     ok, skipped = [], {}
@@ -172,10 +185,24 @@ def runnable_cases(controller: str, suite: dict, trust_pickle: bool = False) -> 
         try:
             make_controller(controller, trust_pickle, case["env"], _case_options(case))
         except (FileNotFoundError, ValueError) as exc:
-            skipped[case["name"]] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            skipped[case["name"]] = first_line(exc)
             continue
         ok.append(case["name"])
     return ok, skipped
+
+
+def builds_on_some_env(controller: str, trust_pickle: bool = False) -> bool:
+    """Whether ``controller`` builds for at least one of the benchmark's env ids (with their default
+    options): False for an unknown name or a missing model, True for one that only some envs take."""
+    from cpvt_agents import make_controller
+
+    for env_id in ENV_IDS:
+        try:
+            make_controller(controller, trust_pickle, env_id, {})
+        except (FileNotFoundError, ValueError):
+            continue
+        return True
+    return False
 
 
 def _rows(suite: dict):
@@ -381,14 +408,16 @@ def benchmark(controller_name: str, suite_name: str, seeds=None, trust_pickle: b
               cases=None) -> tuple[dict, list]:
     """The scorecard of ``controller_name`` on the suite (see the module doc) and one force trace per case.
     ``cases``: the names of the suite's cases to run (:func:`select_cases`); default all. The card's
-    ``cases_selected`` records them (None: the whole suite), and its summary is over them only."""
+    ``cases_selected`` records them (None: the whole suite, all of its cases named included), and its
+    summary is over them only."""
     from cpvt_env.parallel import run_tasks
 
     suite = load_suite(suite_name)
     cases_run = None
     if cases is not None:
+        n_all = len(suite["cases"])
         suite = select_cases(suite, cases)
-        cases_run = [c["name"] for c in suite["cases"]]
+        cases_run = [c["name"] for c in suite["cases"]] if len(suite["cases"]) < n_all else None
     tasks, flagged = [], []
     for case, v, cls in _rows(suite):
         s = list(seeds) if seeds is not None else [TEST_SEEDS.start + i for i in range(case["episodes"])]

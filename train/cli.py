@@ -8,7 +8,7 @@ import json
 import warnings
 
 from cpvt_env.cli import EXIT_OK, _add_parallel, _int_in, _progress_wanted, _speed_list
-from cpvt_env.errors import CpvtError, InputError
+from cpvt_env.errors import CpvtError, InputError, first_line
 
 ENV_IDS = ("cpvt_env/ActivePantograph-v0", "cpvt_env/ActivePantographCPVT-v0")
 
@@ -132,53 +132,52 @@ def _seed_list(text: str) -> list[int]:
 
 
 def _cmd_benchmark(args) -> int:
-    from cpvt_train.benchmark import benchmark, format_card, load_suite, select_cases, write_card
+    from cpvt_train.benchmark import benchmark, format_card, load_suite, parse_names, select_cases, write_card
 
     if args.ray_address and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
     cache = _cache_dir(args)
     suite = load_suite(args.suite)  # one-line errors before any work
-    cases = None
-    if args.cases is not None:
-        cases = [n.strip() for n in args.cases.split(",")]
-        suite = select_cases(suite, cases)
+    cases = parse_names(args.cases, "--cases") if args.cases is not None else None
+    selected = select_cases(suite, cases) if cases is not None else suite
     seeds = _seed_list(args.seeds) if args.seeds is not None else None
-    from cpvt_agents import make_controller
-    from cpvt_train.benchmark import _case_options, controller_options
-
-    for case in suite["cases"]:  # every case's env built once: bad options and speeds as one line
-        try:
-            ctrl = make_controller(args.controller, args.trust_pickle, case["env"], _case_options(case))
-        except (FileNotFoundError, ValueError) as exc:
-            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            hint = _cases_hint(args, suite, case)
-            raise InputError(f"case {case['name']}: {msg}{hint}" if hint else msg) from None
-        kw = dict(controller_options(ctrl, case["env"]), **_case_options(case))
-        if kw.get("final_metrics") is False:
-            raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
-        try:
-            _check_env_options(case["env"], kw, case["speeds_kmh"],
-                               where=(f"{args.suite}: env_kwargs/actuator", f"{args.suite}: speeds_kmh"))
-        except InputError as exc:
-            raise InputError(f"case {case['name']}: {exc}") from None
+    check_benchmark_cases(args.controller, suite, selected, args.trust_pickle, str(args.suite))
     try:
         card, traces = benchmark(args.controller, args.suite, seeds, args.trust_pickle, args.jobs, args.backend,
                                  args.ray_address, cache, cases)
     except (FileNotFoundError, ValueError) as exc:
-        raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+        raise InputError(first_line(exc)) from None
     paths = write_card(card, traces, args.out)
     print(json.dumps(card, indent=2) if args.json else format_card(card) + "\nwrote " + ", ".join(map(str, paths)))
     return EXIT_OK
 
 
-def _cases_hint(args, suite: dict, failed: dict) -> str:
-    """Where the controller builds on some of the suite's cases but not on ``failed`` (a
-    controller for the line env only, on a suite that mixes envs): the ``--cases`` that runs
-    those; else ''."""
-    from cpvt_train.benchmark import runnable_cases
+def check_benchmark_cases(controller: str, suite: dict, selected: dict, trust_pickle: bool, label: str) -> None:
+    """Every case of ``selected`` (the cases of ``suite`` to run) checked before any episode: the
+    controller builds for it, and its env for the row's options and speeds (one build per case).
+    One-line :class:`InputError` naming the case; where the controller builds for some of the
+    suite's cases but not this one (a controller for the line env only), the ``--cases`` that
+    runs those."""
+    from cpvt_agents import make_controller
+    from cpvt_train.benchmark import _case_options, builds_on_some_env, controller_options, runnable_cases
 
-    ok, _ = runnable_cases(args.controller, suite, args.trust_pickle)
-    return f" (--cases {','.join(ok)} runs the cases it can)" if ok else ""
+    for case in selected["cases"]:
+        try:
+            ctrl = make_controller(controller, trust_pickle, case["env"], _case_options(case))
+        except (FileNotFoundError, ValueError) as exc:
+            ok, _ = runnable_cases(controller, suite, trust_pickle)
+            hint = (f" (--cases {','.join(ok)} runs the cases it can)" if ok else
+                    f" (suite {suite['name']} has no case it can run)" if builds_on_some_env(controller, trust_pickle)
+                    else "")
+            raise InputError(f"case {case['name']}: {first_line(exc)}{hint}") from None
+        kw = dict(controller_options(ctrl, case["env"]), **_case_options(case))
+        if kw.get("final_metrics") is False:
+            raise InputError(f"case {case['name']}: final_metrics must stay true (the scorecard needs them)")
+        try:
+            _check_env_options(case["env"], kw, case["speeds_kmh"],
+                               where=(f"{label}: env_kwargs/actuator", f"{label}: speeds_kmh"))
+        except InputError as exc:
+            raise InputError(f"case {case['name']}: {exc}") from None
 
 
 def _cmd_train(args) -> int:
@@ -244,7 +243,7 @@ def _cmd_evaluate(args) -> int:
                                jobs=args.jobs, backend=args.backend, ray_address=args.ray_address,
                                resume_dir=args.out, resume=args.resume, cache_dir=cache)
     except (FileNotFoundError, ValueError) as exc:
-        raise InputError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+        raise InputError(first_line(exc)) from None
     except GymError as exc:  # unknown environment id
         raise InputError(f"--env: {exc}") from None
     paths = write(res, traces, args.out)
