@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from cpvt_env.cli import _int_in, _Parser
-from cpvt_env.errors import CpvtError, InputError
+from cpvt_env.errors import CpvtError, InputError, first_line
 from cpvt_env.io import check_writable_dir, prepare_out_dir, write_json, write_text
 from cpvt_train.benchmark import (benchmark, builds_on_some_env, default_cache, load_suite, parse_names,
                                   runnable_cases, select_cases, write_card)
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     try:
         return _run(ap.parse_args(argv))
     except CpvtError as exc:  # a bad option, or a failure below: one line and exit 2, as the cpvt commands
-        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        print(f"error: {first_line(exc)}", file=sys.stderr)
         return 2
 
 
